@@ -582,6 +582,14 @@ fn substitute(
             _ => None,
         });
     }
+    // A rule for the modal equations holds for them whole, so also for what the
+    // elimination brought in (e.g. `neglect A in modes` on a stretch of order 1/(EA)).
+    let e = pruner.neglect(
+        &e,
+        &crate::model::TargetIR::Modes,
+        &crate::report::atom_text(model, coord),
+        audit,
+    );
     let e = mark_effects(model, &e, coord);
     match drop {
         Some(k) => pruner.prune(

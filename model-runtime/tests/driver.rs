@@ -301,6 +301,45 @@ fn free_vibration_conserves_energy_up_to_the_pruning_remainder() {
     assert!(d_nostiff < 0.02 * d1);
 }
 
+/// The default scene with its loads (hub torque and gravity) scaled by `s` and the
+/// solver's rtol set: its relative energy balance error.
+fn default_scaled(s: f64, rtol: f64, dir: &Path) -> f64 {
+    let text = std::fs::read_to_string(scenes_dir().join("default.toml")).unwrap();
+    let text = text
+        .replace("amplitude = 0.5", &format!("amplitude = {}", 0.5 * s))
+        .replace("rtol = 1e-8", &format!("rtol = {rtol:e}"));
+    let text = format!("{text}\n[parameters]\ng = {}\n", 9.81 * s);
+    let name = format!("default_scaled_{s}_{rtol:e}");
+    run(&scene_text(&text, &name, dir))
+        .summary
+        .energy_balance_error
+}
+
+/// With torque, gravity and both dampings on, the balance closes to the ordering's
+/// remainder: it is not the integrator's (a 100x looser tolerance leaves it unchanged) and
+/// it shrinks as the ordering predicts. Every displacement, rate and energy of the scene
+/// is proportional to the loads at leading order, and the terms the ordering drops (the
+/// foreshortening's share of the hub inertia, see docs/paper-errata.md E16) are two
+/// orders above the energy, so halving the loads divides the relative error by 4.
+#[test]
+fn energy_balance_remainder_shrinks_as_the_ordering_predicts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let e1 = default_scaled(1.0, 1e-8, tmp.path());
+    let e1_loose = default_scaled(1.0, 1e-6, tmp.path());
+    let e2 = default_scaled(0.5, 1e-8, tmp.path());
+    let e4 = default_scaled(0.25, 1e-8, tmp.path());
+    println!(
+        "relative balance error: loads x1 {e1:.3e} (rtol 1e-8), {e1_loose:.3e} (rtol 1e-6); \
+         x1/2 {e2:.3e}; x1/4 {e4:.3e}; ratios {:.3}, {:.3}",
+        e1 / e2,
+        e2 / e4
+    );
+    assert!((e1_loose - e1).abs() < 0.02 * e1);
+    for ratio in [e1 / e2, e2 / e4] {
+        assert!((3.6..4.4).contains(&ratio), "ratio {ratio}");
+    }
+}
+
 #[test]
 fn energy_balance_closes_with_torque_gravity_and_damping() {
     let tmp = tempfile::tempdir().unwrap();

@@ -1,0 +1,206 @@
+//! A spec run without compiling it: the engine's interpreted evaluation of the reduced
+//! model (`model_gen::emit::interpret_*`) behind the runtime's `Model` trait, so a test can
+//! put an edited spec through the driver (scenes, integrators, energy bookkeeping) without
+//! a `#[model]` type of its own. Slow (every call walks the term list and evaluates the
+//! coefficients), but a second method: on the paper's spec it must reproduce the compiled
+//! model's runs.
+
+use model_gen::discretize::{Shape as GenShape, TableFactor, TimeFactor};
+use model_gen::emit::{interpret_forces, interpret_mass, layout, Layout, Variant};
+use model_runtime::modal::{compute_tables, Factor, Shape, TableSpec};
+use model_runtime::model::{Basis, Model, ModelDescription, ModelError};
+use model_runtime::modes::AdmissibleFunctions;
+
+pub struct InterpretedModel {
+    model: model_gen::model::Model,
+    lay: Layout,
+    /// The static (position-only) terms split by polynomial degree, for the potential.
+    static_by_degree: Vec<(usize, Layout)>,
+    tables: Vec<Vec<f64>>,
+    params: Vec<f64>,
+    desc: ModelDescription,
+}
+
+fn shape(s: &GenShape) -> Shape {
+    match s {
+        GenShape::Mode { slot, dx, .. } => Shape::Mode {
+            slot: *slot as usize,
+            dx: *dx as usize,
+        },
+        GenShape::Power(p) => Shape::Power(*p),
+        GenShape::Outboard(v) => Shape::Outboard(v.iter().map(shape).collect()),
+    }
+}
+
+fn table_spec(t: &model_gen::emit::TableSpec) -> TableSpec {
+    TableSpec {
+        slot_fields: t.slot_fields.clone(),
+        factors: t
+            .factors
+            .iter()
+            .map(|f| match f {
+                TableFactor::Integral(v) => Factor::Integral(v.iter().map(shape).collect()),
+                TableFactor::Tip { slot, dx, .. } => Factor::Tip {
+                    slot: *slot as usize,
+                    dx: *dx as usize,
+                },
+            })
+            .collect(),
+    }
+}
+
+impl InterpretedModel {
+    /// Derive and discretize `src` with `modes` per field; `desc` is the description of
+    /// a compiled model with the same symbols (its parameter, coordinate and effect order
+    /// must match the spec's: checked).
+    pub fn new(
+        src: &str,
+        modes: &[(&str, usize)],
+        desc: ModelDescription,
+        params: &[f64],
+        basis: Basis,
+    ) -> Self {
+        let dv = model_gen::derive(src)
+            .unwrap_or_else(|d| panic!("{}", model_gen::diagnostic::render_all(&d, "<spec>", src)));
+        let mm = model_gen::discretize::discretize(&dv).expect("discretizes");
+        let mut variant = Variant::default();
+        for (f, n) in modes {
+            variant.modes.insert(f.to_string(), *n);
+        }
+        let lay = layout(&dv.model, &mm, &variant).expect("lays out");
+        assert_eq!(
+            lay.dim,
+            desc.dim(),
+            "state size differs from the description's"
+        );
+        let names = |syms: &[model_gen::expr::Sym]| -> Vec<String> {
+            syms.iter().map(|s| dv.model.name(*s).to_string()).collect()
+        };
+        let want: Vec<String> = desc.parameters.iter().map(|p| p.name.to_string()).collect();
+        assert_eq!(names(&lay.params), want, "parameter order");
+        let want: Vec<String> = desc.effects.iter().map(|e| e.name.to_string()).collect();
+        assert_eq!(names(&lay.effects), want, "effect order");
+        let length = params[desc.length_parameter.expect("a length parameter")];
+        let bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = lay
+            .fields
+            .iter()
+            .map(|(_, _, n)| basis.build(*n, length).expect("basis"))
+            .collect();
+        let refs: Vec<&dyn AdmissibleFunctions> = bases
+            .iter()
+            .map(|b| b.as_ref() as &dyn AdmissibleFunctions)
+            .collect();
+        let specs: Vec<TableSpec> = lay.tables.iter().map(table_spec).collect();
+        let tables = compute_tables(&specs, &refs).expect("modal tables");
+        let is_static = |t: &model_gen::emit::LaidTerm| {
+            t.accel.is_none()
+                && t.time.iter().all(|f| {
+                    matches!(
+                        f,
+                        TimeFactor::Mode { dt: 0, .. } | TimeFactor::Coord { dt: 0, .. }
+                    )
+                })
+        };
+        let mut degrees: Vec<usize> = lay
+            .terms
+            .iter()
+            .filter(|t| is_static(t))
+            .map(|t| t.time.len())
+            .collect();
+        degrees.sort_unstable();
+        degrees.dedup();
+        let static_by_degree = degrees
+            .into_iter()
+            .map(|k| {
+                let mut l = lay.clone();
+                l.terms.retain(|t| is_static(t) && t.time.len() == k);
+                (k, l)
+            })
+            .collect();
+        Self {
+            model: dv.model,
+            lay,
+            static_by_degree,
+            tables,
+            params: params.to_vec(),
+            desc,
+        }
+    }
+
+    /// The mass matrix, row-major.
+    pub fn mass_matrix(&self, q: &[f64]) -> Vec<f64> {
+        interpret_mass(&self.lay, &self.params, &self.tables, &self.model, q)
+    }
+}
+
+impl Model for InterpretedModel {
+    fn description(&self) -> &ModelDescription {
+        &self.desc
+    }
+
+    fn mass_is_constant(&self) -> bool {
+        self.lay.mass_is_constant()
+    }
+
+    fn mass(&self, q: &[f64], m: &mut [f64]) -> Result<(), ModelError> {
+        m.copy_from_slice(&self.mass_matrix(q));
+        Ok(())
+    }
+
+    fn forces(
+        &self,
+        _t: f64,
+        q: &[f64],
+        u: &[f64],
+        inputs: &[f64],
+        frac: &[f64],
+        effects: u64,
+        f: &mut [f64],
+    ) -> Result<(), ModelError> {
+        let r = interpret_forces(
+            &self.lay,
+            &self.params,
+            &self.tables,
+            &self.model,
+            q,
+            u,
+            inputs,
+            frac,
+            effects,
+        );
+        f.copy_from_slice(&r);
+        Ok(())
+    }
+
+    fn parameters(&self) -> &[f64] {
+        &self.params
+    }
+
+    /// Euler's theorem, as the emitter uses it: a gradient field homogeneous of degree k
+    /// is −∇V with q·∇V = (k + 1) V.
+    fn potential_energy(&self, q: &[f64], effects: u64) -> Result<f64, ModelError> {
+        let zero = vec![0.0; q.len()];
+        let mut v = 0.0;
+        for (k, l) in &self.static_by_degree {
+            let f = interpret_forces(
+                l,
+                &self.params,
+                &self.tables,
+                &self.model,
+                q,
+                &zero,
+                &[0.0; 8],
+                &zero,
+                effects,
+            );
+            v -= q.iter().zip(&f).map(|(a, b)| a * b).sum::<f64>() / (*k as f64 + 1.0);
+        }
+        Ok(v)
+    }
+
+    fn tip_value(&self, field: usize, q: &[f64]) -> f64 {
+        let (_, off, n) = self.lay.fields[field];
+        let tip = &self.tables[self.lay.tip_tables[field]];
+        (0..n).map(|j| tip[j] * q[off + j]).sum()
+    }
+}

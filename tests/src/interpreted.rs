@@ -32,7 +32,9 @@ fn shape(s: &GenShape) -> Shape {
     }
 }
 
-fn table_spec(t: &model_gen::emit::TableSpec) -> TableSpec {
+/// The runtime's form of a table the engine laid out (what the emitted `table_specs()`
+/// spells as code).
+pub fn table_spec(t: &model_gen::emit::TableSpec) -> TableSpec {
     TableSpec {
         slot_fields: t.slot_fields.clone(),
         factors: t
@@ -47,6 +49,22 @@ fn table_spec(t: &model_gen::emit::TableSpec) -> TableSpec {
             })
             .collect(),
     }
+}
+
+/// Every modal table of a layout, on `basis` with beam length `length`: what a generated
+/// model computes in its constructor.
+pub fn modal_tables(lay: &Layout, length: f64, basis: Basis) -> Vec<Vec<f64>> {
+    let bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = lay
+        .fields
+        .iter()
+        .map(|(_, _, n)| basis.build(*n, length).expect("basis"))
+        .collect();
+    let refs: Vec<&dyn AdmissibleFunctions> = bases
+        .iter()
+        .map(|b| b.as_ref() as &dyn AdmissibleFunctions)
+        .collect();
+    let specs: Vec<TableSpec> = lay.tables.iter().map(table_spec).collect();
+    compute_tables(&specs, &refs).expect("modal tables")
 }
 
 impl InterpretedModel {
@@ -81,17 +99,7 @@ impl InterpretedModel {
         let want: Vec<String> = desc.effects.iter().map(|e| e.name.to_string()).collect();
         assert_eq!(names(&lay.effects), want, "effect order");
         let length = params[desc.length_parameter.expect("a length parameter")];
-        let bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = lay
-            .fields
-            .iter()
-            .map(|(_, _, n)| basis.build(*n, length).expect("basis"))
-            .collect();
-        let refs: Vec<&dyn AdmissibleFunctions> = bases
-            .iter()
-            .map(|b| b.as_ref() as &dyn AdmissibleFunctions)
-            .collect();
-        let specs: Vec<TableSpec> = lay.tables.iter().map(table_spec).collect();
-        let tables = compute_tables(&specs, &refs).expect("modal tables");
+        let tables = modal_tables(&lay, length, basis);
         let is_static = |t: &model_gen::emit::LaidTerm| {
             t.accel.is_none()
                 && t.time.iter().all(|f| {

@@ -4,14 +4,10 @@
 //! the same spec gives byte-identical code and reports, within a process and across
 //! processes (whose hash seeds differ).
 
-use model_gen::discretize::{Shape as GenShape, TableFactor};
-use model_gen::emit::{
-    interpret_forces, interpret_mass, layout, Layout, TableSpec as GenSpec, Variant,
-};
+use model_gen::emit::{interpret_forces, interpret_mass, layout, Layout, Variant};
 use model_gen::Derivation;
-use model_runtime::modal::{compute_tables, Factor, Shape, TableSpec};
 use model_runtime::model::Basis;
-use model_runtime::modes::AdmissibleFunctions;
+use workspace_tests::interpreted::modal_tables;
 use workspace_tests::models::*;
 use workspace_tests::spec_source;
 
@@ -67,36 +63,6 @@ fn spec_const_is_the_spec_file() {
     assert!(code.contains(r#"include_str!("flexible_arm.kane")"#));
 }
 
-fn shape(s: &GenShape) -> Shape {
-    match s {
-        GenShape::Mode { slot, dx, .. } => Shape::Mode {
-            slot: *slot as usize,
-            dx: *dx as usize,
-        },
-        GenShape::Power(p) => Shape::Power(*p),
-        GenShape::Outboard(v) => Shape::Outboard(v.iter().map(shape).collect()),
-    }
-}
-
-/// The runtime's form of a table the engine laid out (what the emitted `table_specs()`
-/// spells as code).
-fn table_spec(t: &GenSpec) -> TableSpec {
-    TableSpec {
-        slot_fields: t.slot_fields.clone(),
-        factors: t
-            .factors
-            .iter()
-            .map(|f| match f {
-                TableFactor::Integral(v) => Factor::Integral(v.iter().map(shape).collect()),
-                TableFactor::Tip { slot, dx, .. } => Factor::Tip {
-                    slot: *slot as usize,
-                    dx: *dx as usize,
-                },
-            })
-            .collect(),
-    }
-}
-
 /// A spec's reduced model evaluated by the engine's interpreter (no generated code), on
 /// clamped-free eigenfunctions: how an edited spec can be run without compiling it.
 struct Interpreted {
@@ -129,17 +95,7 @@ impl Interpreted {
             })
             .collect();
         let length = p[desc.length_parameter.expect("the arm has a length")];
-        let bases: Vec<_> = lay
-            .fields
-            .iter()
-            .map(|f| Basis::Eigenfunctions.build(f.2, length).expect("modes"))
-            .collect();
-        let refs: Vec<&dyn AdmissibleFunctions> = bases
-            .iter()
-            .map(|b| b.as_ref() as &dyn AdmissibleFunctions)
-            .collect();
-        let specs: Vec<TableSpec> = lay.tables.iter().map(table_spec).collect();
-        let tb = compute_tables(&specs, &refs).expect("tables");
+        let tb = modal_tables(&lay, length, Basis::Eigenfunctions);
         Interpreted { dv, lay, tb, p }
     }
 

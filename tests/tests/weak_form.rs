@@ -2,9 +2,9 @@
 //! the boundary conditions' — symbolically, and numerically the two forms agree.
 
 use model_gen::discretize::{discretize_with, ModalModel, Row, TableFactor};
-use model_gen::emit::{interpret_forces, interpret_mass, layout, Layout, Variant};
-use model_runtime::modal::{compute_tables, Factor, Shape, TableSpec};
+use model_gen::emit::{interpret_forces, interpret_mass, layout, Variant};
 use model_runtime::model::Basis;
+use workspace_tests::interpreted::modal_tables;
 use workspace_tests::*;
 
 /// Terms of a field's modal equations that hold the equation's own mode at the tip and a
@@ -32,38 +32,6 @@ fn tip_terms(dv: &model_gen::Derivation, mm: &ModalModel) -> Vec<String> {
     out
 }
 
-fn to_runtime(lay: &Layout) -> Vec<TableSpec> {
-    fn shape(s: &model_gen::discretize::Shape) -> Shape {
-        match s {
-            model_gen::discretize::Shape::Mode { slot, dx, .. } => Shape::Mode {
-                slot: *slot as usize,
-                dx: *dx as usize,
-            },
-            model_gen::discretize::Shape::Power(p) => Shape::Power(*p),
-            model_gen::discretize::Shape::Outboard(v) => {
-                Shape::Outboard(v.iter().map(shape).collect())
-            }
-        }
-    }
-    lay.tables
-        .iter()
-        .map(|t| TableSpec {
-            slot_fields: t.slot_fields.clone(),
-            factors: t
-                .factors
-                .iter()
-                .map(|f| match f {
-                    TableFactor::Integral(v) => Factor::Integral(v.iter().map(shape).collect()),
-                    TableFactor::Tip { slot, dx, .. } => Factor::Tip {
-                        slot: *slot as usize,
-                        dx: *dx as usize,
-                    },
-                })
-                .collect(),
-        })
-        .collect()
-}
-
 #[test]
 fn strong_form_boundary_terms_cancel() {
     let dv = derive_spec("flexible_arm.kane");
@@ -87,14 +55,10 @@ fn strong_form_boundary_terms_cancel() {
     let d = workspace_tests::models::Arm4::description();
     let p = d.defaults();
     let length = p[d.length_parameter.expect("L")];
-    let bases: Vec<_> = (0..2)
-        .map(|_| Basis::Polynomials.build(4, length).expect("basis"))
-        .collect();
-    let refs: Vec<&dyn model_runtime::modes::AdmissibleFunctions> =
-        bases.iter().map(|b| b.as_ref() as _).collect();
+
     let eval = |mm: &ModalModel| {
         let lay = layout(&dv.model, mm, &variant).expect("layout");
-        let tb = compute_tables(&to_runtime(&lay), &refs).expect("tables");
+        let tb = modal_tables(&lay, length, Basis::Polynomials);
         let n = lay.dim;
         let q: Vec<f64> = (0..n).map(|i| 0.01 * ((i * 7 % 5) as f64 - 2.0)).collect();
         let u: Vec<f64> = (0..n).map(|i| 0.3 * ((i * 3 % 4) as f64 - 1.5)).collect();

@@ -18,6 +18,37 @@ pub struct Variant {
     pub modes: BTreeMap<String, usize>,
 }
 
+/// Floating-point operations of generated code, counted as written: every `+`, `-` (adds),
+/// `*` (muls) and `/` (divs) times the trip count of the loops around it, and every
+/// `sin`/`cos` call (calls). The accumulator's first `0.0 + x` counts as an add; index
+/// arithmetic and loads do not count. It is the work the spec's terms ask for, not what
+/// the compiler finally issues (it may fuse or vectorize, but it cannot skip any of it).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Ops {
+    pub adds: u64,
+    pub muls: u64,
+    pub divs: u64,
+    pub calls: u64,
+}
+
+impl std::ops::AddAssign for Ops {
+    fn add_assign(&mut self, o: Ops) {
+        self.adds += o.adds;
+        self.muls += o.muls;
+        self.divs += o.divs;
+        self.calls += o.calls;
+    }
+}
+
+impl Ops {
+    fn code(&self, rt: &str) -> String {
+        format!(
+            "{rt}::model::OpCount {{ adds: {}, muls: {}, divs: {}, calls: {} }}",
+            self.adds, self.muls, self.divs, self.calls
+        )
+    }
+}
+
 /// A modal constant with its slots' fields (indices into `Layout::fields`).
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub struct TableSpec {
@@ -415,14 +446,15 @@ fn time_code(lay: &Layout, f: &TimeFactor, model: &Model) -> Result<(bool, Strin
         TimeFactor::Sin(e) | TimeFactor::Cos(e) => {
             let mut s = String::new();
             for (m, c) in &e.terms {
-                let mut t = f64_lit(coef_f64(c));
+                let mut factors = Vec::new();
+                let k = coef_f64(c);
                 for (a, p) in &m.0 {
                     if let Atom::Coord { sym, dt: 0 } = a {
                         let o = lay
                             .coord_offset(*sym)
                             .ok_or_else(|| err("unknown coordinate"))?;
                         for _ in 0..*p {
-                            t.push_str(&format!(" * q[{o}]"));
+                            factors.push(format!("q[{o}]"));
                         }
                     } else {
                         return Err(err(format!(
@@ -431,10 +463,15 @@ fn time_code(lay: &Layout, f: &TimeFactor, model: &Model) -> Result<(bool, Strin
                         )));
                     }
                 }
+                // A unit coefficient is not written (x * 1 is x exactly), so the operation
+                // count is of real work; see `factor_ops`.
+                if k != 1.0 || factors.is_empty() {
+                    factors.insert(0, f64_lit(k));
+                }
                 if !s.is_empty() {
                     s.push_str(" + ");
                 }
-                s.push_str(&t);
+                s.push_str(&factors.join(" * "));
             }
             let f = if matches!(f, TimeFactor::Sin(_)) {
                 "sin"
@@ -444,6 +481,74 @@ fn time_code(lay: &Layout, f: &TimeFactor, model: &Model) -> Result<(bool, Strin
             (false, format!("({s}).{f}()"))
         }
     })
+}
+
+/// Operations of evaluating a time factor once, as `time_code` writes it: a sine or cosine
+/// of `a1 q.. + a2 q.. + ...` costs one call, a multiply per factor beyond the first of
+/// each monomial (a unit coefficient is not written) and an add between monomials.
+fn factor_ops(f: &TimeFactor) -> Ops {
+    match f {
+        TimeFactor::Sin(e) | TimeFactor::Cos(e) => {
+            let mut ops = Ops {
+                calls: 1,
+                adds: e.terms.len().saturating_sub(1) as u64,
+                ..Ops::default()
+            };
+            for (m, c) in &e.terms {
+                let q: u64 =
+                    m.0.iter()
+                        .filter(|(a, _)| matches!(a, Atom::Coord { dt: 0, .. }))
+                        .map(|(_, p)| (*p).max(0) as u64)
+                        .sum();
+                let written = q + u64::from(coef_f64(c) != 1.0 || q == 0);
+                ops.muls += written.saturating_sub(1);
+            }
+            ops
+        }
+        _ => Ops::default(),
+    }
+}
+
+/// Operations of one evaluation of a term's loop nest as `term_code` writes it (for
+/// forces: `k = c * outer..` once, `acc += table * inner..` per slot combination,
+/// `f += k * acc` per row; for the mass: `m -= k * table * inner..` per combination).
+fn term_ops(lay: &Layout, t: &LaidTerm) -> Ops {
+    let bounds: Vec<u64> = t
+        .slot_fields
+        .iter()
+        .map(|f| lay.fields[*f].2 as u64)
+        .collect();
+    let combos: u64 = bounds.iter().product();
+    let mut ops = Ops::default();
+    let mut outer = 1u64; // c[k]
+    let mut inner = 1u64; // the table entry
+    for f in &t.time {
+        match f {
+            TimeFactor::Mode { .. } | TimeFactor::Frac { .. } => inner += 1,
+            _ => {
+                outer += 1;
+                ops += factor_ops(f);
+            }
+        }
+    }
+    ops.muls += outer - 1;
+    match t.accel {
+        None => {
+            // Field rows write once per s0, coordinate rows once.
+            let rows = if matches!(t.row, Row::Field(_)) {
+                bounds.first().copied().unwrap_or(1)
+            } else {
+                1
+            };
+            ops.muls += combos * (inner - 1) + rows;
+            ops.adds += combos + rows;
+        }
+        Some(_) => {
+            ops.muls += combos * inner;
+            ops.adds += combos;
+        }
+    }
+    ops
 }
 
 /// The loop nest of one term, adding into `f` (or `m` for mass terms).
@@ -964,7 +1069,26 @@ impl {name} {{
     }
     // Mass and forces.
     let mut force_body = String::new();
+    let mut groups = Vec::new();
+    // In model-runtime's own unit-test build only (`cfg(test)` is judged where `#[model]`
+    // expands), each group reports that it is entered: the proof that switched-off groups
+    // are never evaluated. No other build carries the call.
+    let counter = |function: &str, mask: u64| {
+        format!(
+            "#[cfg(test)]\n{rt}::model::eval_counters::enter({}, {}, {mask:#x});\n",
+            rust_str(name),
+            rust_str(function)
+        )
+    };
     for (mask, ks) in group_by_mask(&lay, false) {
+        let mut ops = Ops::default();
+        for k in &ks {
+            ops += term_ops(&lay, &lay.terms[*k]);
+        }
+        groups.push(format!(
+            "{rt}::model::GroupCost {{ mask: {mask:#x}, ops: {} }}",
+            ops.code(rt)
+        ));
         if mask == 0 {
             force_body.push_str("{\n");
         } else {
@@ -978,6 +1102,7 @@ impl {name} {{
                 names.join(" + ")
             );
         }
+        force_body.push_str(&counter("forces", mask));
         for k in ks {
             force_body.push_str(&term_code(&lay, k, &lay.terms[k], model)?);
         }
@@ -993,6 +1118,7 @@ impl {name} {{
             format!("if on & {mask:#x} == {mask:#x} {{\n")
         };
         jac_body.push_str(&open);
+        jac_body.push_str(&counter("force_jacobians", mask));
         pot_body.push_str(&open);
         for k in ks {
             jac_body.push_str(&jacobian_code(&lay, k, &lay.terms[k], model)?);
@@ -1019,6 +1145,29 @@ impl {name} {{
         jac_body.push_str("}\n");
         pot_body.push_str("}\n");
     }
+    let mut mass_ops = Ops::default();
+    for t in lay
+        .terms
+        .iter()
+        .filter(|t| t.accel.is_some() && !t.time.is_empty())
+    {
+        mass_ops += term_ops(&lay, t);
+    }
+    let _ = writeln!(
+        s,
+        r#"
+impl {name} {{
+    /// Operations of each group of force terms (one per effect combination, gated by
+    /// `on & mask == mask`), counted as written (model-gen's `emit::Ops`).
+    pub const FORCE_GROUPS: &'static [{rt}::model::GroupCost] = &[{groups}];
+    /// Operations of the coordinate-dependent part of the mass matrix per call (the
+    /// constant part is formed once, at construction).
+    pub const MASS_OPS: {rt}::model::OpCount = {mass_ops};
+}}
+"#,
+        groups = groups.join(",\n"),
+        mass_ops = mass_ops.code(rt)
+    );
     let tip_arms: String = lay
         .fields
         .iter()
@@ -1093,6 +1242,14 @@ impl {rt}::model::Model for {name} {{
 
     fn mass_is_constant(&self) -> bool {{
         Self::MASS_IS_CONSTANT
+    }}
+
+    fn force_groups(&self) -> &'static [{rt}::model::GroupCost] {{
+        Self::FORCE_GROUPS
+    }}
+
+    fn mass_operations(&self) -> {rt}::model::OpCount {{
+        Self::MASS_OPS
     }}
 
     fn parameters(&self) -> &[f64] {{

@@ -108,6 +108,81 @@ impl ModelDescription {
     }
 }
 
+/// Floating-point operations of one evaluation of generated code, as model-gen counts
+/// them in what it writes: every add or subtract, multiply and divide times the trip count
+/// of the loops around it, and every `sin`/`cos` call. Loads, stores and index arithmetic
+/// do not count; the compiler may fuse or vectorize, but does not skip any of this work.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct OpCount {
+    pub adds: u64,
+    pub muls: u64,
+    pub divs: u64,
+    pub calls: u64,
+}
+
+impl OpCount {
+    /// All operations, a call counting as one (a sine costs some tens of multiplies: read
+    /// `calls` on its own where it matters).
+    pub fn total(&self) -> u64 {
+        self.adds + self.muls + self.divs + self.calls
+    }
+}
+
+impl std::ops::Add for OpCount {
+    type Output = OpCount;
+    fn add(self, o: OpCount) -> OpCount {
+        OpCount {
+            adds: self.adds + o.adds,
+            muls: self.muls + o.muls,
+            divs: self.divs + o.divs,
+            calls: self.calls + o.calls,
+        }
+    }
+}
+
+impl std::iter::Sum for OpCount {
+    fn sum<I: Iterator<Item = OpCount>>(iter: I) -> OpCount {
+        iter.fold(OpCount::default(), |a, b| a + b)
+    }
+}
+
+/// One group of force terms: the terms that carry exactly the effects of `mask`, evaluated
+/// only when all of them are on (mask 0: the always-on terms).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GroupCost {
+    pub mask: u64,
+    pub ops: OpCount,
+}
+
+/// Which group of a generated model was entered, how often: the evidence that a group
+/// whose effects are off is never evaluated. Generated code reports here only in
+/// model-runtime's own unit-test build (it writes the call under `#[cfg(test)]`, which is
+/// judged in `registry`, where the arm is compiled), so no other build pays for it. A
+/// cargo feature could not do this: a feature a test enables through a dev-dependency is
+/// also on in the same package's benches. Counts are per thread, so tests running in
+/// parallel do not see each other's.
+pub mod eval_counters {
+    use std::cell::RefCell;
+    use std::collections::BTreeMap;
+
+    /// (model type, function, group mask).
+    pub type Key = (&'static str, &'static str, u64);
+
+    thread_local! {
+        static COUNTS: RefCell<BTreeMap<Key, u64>> = const { RefCell::new(BTreeMap::new()) };
+    }
+
+    /// Called by generated code as it enters a group.
+    pub fn enter(model: &'static str, function: &'static str, mask: u64) {
+        COUNTS.with(|c| *c.borrow_mut().entry((model, function, mask)).or_default() += 1);
+    }
+
+    /// This thread's counts since the last `take`, cleared.
+    pub fn take() -> BTreeMap<Key, u64> {
+        COUNTS.with(|c| std::mem::take(&mut *c.borrow_mut()))
+    }
+}
+
 /// Which admissible functions the modal coordinates use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Basis {
@@ -180,6 +255,27 @@ pub trait Model: Send + Sync {
 
     /// The parameter values the model was built with.
     fn parameters(&self) -> &[f64];
+
+    /// Operation counts of the groups of force terms (empty if the model does not know).
+    fn force_groups(&self) -> &'static [GroupCost] {
+        &[]
+    }
+
+    /// Operations of one `forces` call with effect mask `effects`: the groups whose
+    /// effects are all on.
+    fn force_operations(&self, effects: u64) -> OpCount {
+        self.force_groups()
+            .iter()
+            .filter(|g| g.mask & effects == g.mask)
+            .map(|g| g.ops)
+            .sum()
+    }
+
+    /// Operations of one `mass` call (its coordinate-dependent part; all effects: the
+    /// mass matrix is not switched by effects).
+    fn mass_operations(&self) -> OpCount {
+        OpCount::default()
+    }
 
     /// Analytic Jacobians of the forces, df/dq, df/du and df/d(frac) (row-major
     /// `dim x dim`), at the same arguments as [`Model::forces`]; `None` if the model has

@@ -352,3 +352,139 @@ pub fn render_markdown(s: &EffectStudy) -> String {
     );
     out
 }
+
+#[cfg(test)]
+mod tests {
+    //! Disabled groups are never evaluated. The generated code of model-runtime's own
+    //! unit-test build reports each group it enters (`model::eval_counters`); a short run
+    //! of a scene through the real driver, with one effect off at a time, must never
+    //! enter a group that needs that effect, and must enter every group whose effects
+    //! are all on.
+
+    use crate::driver::{parse, run_scene, RunOptions};
+    use crate::model::{eval_counters, Model};
+    use crate::registry::FlexibleArm4;
+
+    /// A free arm (no prescribed coordinate, so every effect can be off) driven by a hub
+    /// torque, under gravity, with a velocity field so every term is live. `method` is
+    /// the solver: generalized-α also calls the analytic force Jacobians.
+    fn scene_text(method: &str, off: &str) -> String {
+        format!(
+            r#"
+model = "flexible_arm"
+modes = {{ v = 4, w = 4 }}
+duration = 0.01
+effects_off = [{off}]
+
+[initial]
+v = [0.01, 0.0, 0.0, 0.0]
+v_dot = [0.1, 0.0, 0.0, 0.0]
+theta_dot = 1.0
+{w}{d}
+[inputs]
+T = {{ kind = "constant", value = 0.5 }}
+
+[solver]
+method = "{method}"
+{step}
+
+[output]
+every = 0.005
+plots = false
+"#,
+            step = if method == "dopri5" { "" } else { "dt = 1e-3" },
+            // A coordinate an effect carries is gone when it is off: no initial value.
+            w = if off.contains("vertical") {
+                ""
+            } else {
+                "w = [0.01, 0.0, 0.0, 0.0]\nw_dot = [0.1, 0.0, 0.0, 0.0]\n"
+            },
+            d = if off.contains("hub_translation") {
+                ""
+            } else {
+                "d_dot = 0.1\n"
+            },
+        )
+    }
+
+    #[test]
+    fn groups_of_an_effect_that_is_off_are_never_entered() {
+        let tmp = tempfile::tempdir().expect("temp dir");
+        let desc = FlexibleArm4::description();
+        let masks: Vec<u64> = FlexibleArm4::FORCE_GROUPS.iter().map(|g| g.mask).collect();
+        let all = desc.all_effects();
+        let mut checked = 0;
+        for method in ["dopri5", "generalized-alpha"] {
+            // None: all on, then each effect alone off.
+            let cases = std::iter::once(None).chain(desc.effects.iter().map(|e| Some(e.name)));
+            for off in cases {
+                let quoted = off.map(|e| format!("\"{e}\"")).unwrap_or_default();
+                let mut scene = parse(&scene_text(method, &quoted), "counters.toml")
+                    .unwrap_or_else(|e| panic!("scene: {}", e.render()));
+                scene.output.dir = tmp
+                    .path()
+                    .join(format!("{method}_{}", off.unwrap_or("all")));
+                let on = off.map_or(all, |e| {
+                    all & !(1 << desc.effects.iter().position(|x| x.name == e).unwrap())
+                });
+                eval_counters::take();
+                run_scene(&scene, &RunOptions::default())
+                    .unwrap_or_else(|e| panic!("{method}, {off:?} off: {e}"));
+                let counts = eval_counters::take();
+                let functions: &[&str] = if method == "dopri5" {
+                    &["forces"]
+                } else {
+                    &["forces", "force_jacobians"]
+                };
+                for function in functions {
+                    for &mask in &masks {
+                        let n = counts
+                            .get(&("FlexibleArm4", function, mask))
+                            .copied()
+                            .unwrap_or(0);
+                        if mask & on == mask {
+                            assert!(n > 0, "{method}, {off:?} off: {function} group {mask:#x} (all its effects on) never entered");
+                        } else {
+                            assert_eq!(n, 0, "{method}, {off:?} off: {function} group {mask:#x} entered {n} times");
+                        }
+                        checked += 1;
+                    }
+                }
+                // Nothing but this model's groups was reported.
+                assert!(counts
+                    .keys()
+                    .all(|(m, _, mask)| *m == "FlexibleArm4" && masks.contains(mask)));
+            }
+        }
+        println!("{checked} (run, function, group) pairs checked");
+    }
+
+    /// The count itself: `force_operations` of a mask is the sum over the groups the
+    /// counters see entered by one `forces` call with that mask.
+    #[test]
+    fn one_forces_call_enters_exactly_the_groups_it_is_charged_for() {
+        let desc = FlexibleArm4::description();
+        let arm = FlexibleArm4::new(&desc.defaults(), crate::model::Basis::default())
+            .expect("arm builds");
+        let n = desc.dim();
+        let (q, mut f) = (vec![0.01; n], vec![0.0; n]);
+        let inputs = vec![0.1; desc.inputs.len()];
+        for mask in [0, desc.all_effects(), 0b1010_1010, 0b0101_0101] {
+            eval_counters::take();
+            arm.forces(0.0, &q, &q, &inputs, &q, mask, &mut f)
+                .expect("forces");
+            let entered: crate::model::OpCount = eval_counters::take()
+                .iter()
+                .map(|((_, _, m), k)| {
+                    assert_eq!(*k, 1);
+                    FlexibleArm4::FORCE_GROUPS
+                        .iter()
+                        .find(|g| g.mask == *m)
+                        .expect("a known group")
+                        .ops
+                })
+                .sum();
+            assert_eq!(entered, arm.force_operations(mask), "mask {mask:#b}");
+        }
+    }
+}

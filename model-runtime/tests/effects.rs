@@ -306,6 +306,35 @@ fn effects_study_reports_what_each_effect_changes() {
     assert!(c.failure.is_none() && c.max_difference > 0.01);
     // The forces are computed at full dimension, so all on costs at least the always-on.
     assert!(study.all_ns > 0.0 && study.baseline_ns > 0.0);
+    // Operation counts: exact, so they must add up. With the scene's effects on, what an
+    // effect's groups cost is what turning it off saves; nothing saves more than all-on
+    // minus always-on; stiffening (the axial force in the v equation) costs something
+    // even in a planar model, payload inertia (no payload here) as much as with one.
+    for r in &study.rows {
+        assert!(
+            r.ops_needing <= study.all_ops - study.baseline_ops,
+            "{}",
+            r.name
+        );
+        if let Some(saved) = r.ops_saved {
+            assert!(
+                saved <= r.ops_needing && saved <= study.scene_ops,
+                "{}",
+                r.name
+            );
+        }
+    }
+    assert!(row("stiffening").ops_saved.unwrap() > 0);
+    assert!(study.scene_ops < study.all_ops && study.baseline_ops < study.scene_ops);
+    let plot = model_runtime::driver::effects::write_plot(&study).expect("plot");
+    let svg = std::fs::read_to_string(&plot).expect("plot written");
+    assert!(
+        roxmltree::Document::parse(&svg).is_ok(),
+        "plot is valid SVG"
+    );
+    for r in &study.rows {
+        assert!(svg.contains(&r.name), "plot names {}", r.name);
+    }
     let table = render_markdown(&study);
     assert!(table.lines().filter(|l| l.starts_with("| ")).count() == study.rows.len() + 1);
     println!("{table}");

@@ -42,7 +42,8 @@ usage:
                                        scene's output directory)
   flexarm effects SCENE [--basis B]    per effect: its cost in the right-hand side and
                                        what turning it off changes (runs the scene once
-                                       per effect; table also in DIR/effects.md)
+                                       per effect; table also in DIR/effects.md, plot
+                                       in DIR/effects.svg)
   flexarm scenes                       list the example scenes
   flexarm help                         this text
 
@@ -430,7 +431,8 @@ fn cmd_effects(rest: &[String]) -> Result<(), Failure> {
     let path = study.dir.join("effects.md");
     std::fs::write(&path, &table)
         .map_err(|e| Failure::Error(format!("error: {}: {e}", path.display())))?;
-    println!("\n(written to {})", path.display());
+    let plot = driver::effects::write_plot(&study)?;
+    println!("\n(written to {} and {})", path.display(), plot.display());
     Ok(())
 }
 

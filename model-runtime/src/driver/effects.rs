@@ -1,7 +1,9 @@
 //! `flexarm effects`: what each effect costs in the right-hand side and what it changes
 //! in the result, so a user can decide which effects a scene needs.
 //!
-//! Cost: the measured time of one `forces` call with only that effect's bit on, minus
+//! Cost: the operations of the force groups that need the effect (counted by model-gen
+//! in the code it writes, `Model::force_groups`: exact and machine-independent), and the
+//! measured time of one `forces` call with only that effect's bit on, minus
 //! the time with no bit on (the always-on terms), the best of several batches of many
 //! calls (the minimum is the least disturbed by other work on the machine). Influence:
 //! the scene run once as given, and once per effect the scene has on with that effect
@@ -14,6 +16,7 @@ use std::time::Instant;
 
 use super::{build_model, run_scene, DriverError, RunOptions};
 use crate::model::Model;
+use crate::output::{write_bars_svg, BarChart, BarPanel};
 use crate::scene::Scene;
 
 /// Calls per timed batch, and batches (the fastest one counts).
@@ -35,6 +38,13 @@ pub struct EffectRow {
     /// (NaN when the scene has it off): it also counts the terms this effect shares with
     /// others (a term needs all its effects).
     pub saved_ns: f64,
+    /// Operations of one `forces` call in the groups that need this effect (with any
+    /// others): what turning it alone off saves from the all-on call.
+    pub ops_needing: u64,
+    /// `ops_needing` over the operations of the all-on call.
+    pub ops_share: f64,
+    /// Operations saved by turning it off from the scene's choice (None: off there).
+    pub ops_saved: Option<u64>,
     pub influence: Outcome,
 }
 
@@ -69,6 +79,12 @@ pub struct EffectStudy {
     pub baseline_ns: f64,
     pub all_ns: f64,
     pub scene_ns: f64,
+    /// Operations of one `forces` call with no effect, all and the scene's effects on,
+    /// and of one `mass` call (not switched by effects).
+    pub baseline_ops: u64,
+    pub all_ops: u64,
+    pub scene_ops: u64,
+    pub mass_ops: u64,
     /// The tip fields of the scene's run and their max |tip|.
     pub full_peaks: Vec<(String, f64)>,
     pub rows: Vec<EffectRow>,
@@ -88,6 +104,7 @@ pub fn study_effects(scene: &Scene, options: &RunOptions) -> Result<EffectStudy,
         .filter(|(_, e)| scene.effect_enabled(e.name))
         .fold(0u64, |m, (k, _)| m | 1 << k);
     let [baseline_ns, all_ns, scene_ns] = time_forces(model.as_ref(), [0, all, scene_mask])?;
+    let ops = |mask: u64| model.force_operations(mask).total();
 
     let mut quiet = options.clone();
     quiet.progress = false;
@@ -139,12 +156,16 @@ pub fn study_effects(scene: &Scene, options: &RunOptions) -> Result<EffectStudy,
         } else {
             Outcome::OffInScene
         };
+        let ops_needing = ops(all) - ops(all & !(1 << k));
         rows.push(EffectRow {
             name: e.name.to_string(),
             on_in_scene,
             cost_ns,
             cost_share: cost_ns / all_ns,
             saved_ns,
+            ops_needing,
+            ops_share: ops_needing as f64 / ops(all).max(1) as f64,
+            ops_saved: on_in_scene.then(|| ops(scene_mask) - ops(scene_mask & !(1 << k))),
             influence,
         });
     }
@@ -153,6 +174,10 @@ pub fn study_effects(scene: &Scene, options: &RunOptions) -> Result<EffectStudy,
         baseline_ns,
         all_ns,
         scene_ns,
+        baseline_ops: ops(0),
+        all_ops: ops(all),
+        scene_ops: ops(scene_mask),
+        mass_ops: model.mass_operations().total(),
         full_peaks,
         rows,
         dir: full.dir,
@@ -270,9 +295,10 @@ pub fn render_markdown(s: &EffectStudy) -> String {
     let _ = writeln!(out, "# Effects of scene `{}`\n", s.scene);
     let _ = writeln!(
         out,
-        "One `forces` call: {:.0} ns with no effect on (always-on terms), {:.0} ns with all on, \
-         {:.0} ns with the scene's effects on.",
-        s.baseline_ns, s.all_ns, s.scene_ns
+        "One `forces` call: {} operations ({:.0} ns) with no effect on (always-on terms), \
+         {} ({:.0} ns) with all on, {} ({:.0} ns) with the scene's effects on; one `mass` \
+         call: {} operations, whatever the effects.",
+        s.baseline_ops, s.baseline_ns, s.all_ops, s.all_ns, s.scene_ops, s.scene_ns, s.mass_ops
     );
     let peaks: Vec<String> = s
         .full_peaks
@@ -282,13 +308,13 @@ pub fn render_markdown(s: &EffectStudy) -> String {
     let _ = writeln!(out, "Scene's run: {}.\n", peaks.join(", "));
     let _ = write!(
         out,
-        "| effect | alone: extra ns/call | share of all-on | saved when off: ns/call |"
+        "| effect | ops needing it | share of all-on ops | ops saved when off | alone: extra ns/call | share of all-on | saved when off: ns/call |"
     );
     for f in &fields {
         let _ = write!(out, " Δ max \\|{f}_tip\\| |");
     }
     let _ = writeln!(out, " max Δ tip / max tip | note |");
-    let _ = write!(out, "|---|---:|---:|---:|");
+    let _ = write!(out, "|---|---:|---:|---:|---:|---:|---:|");
     for _ in &fields {
         let _ = write!(out, "---:|");
     }
@@ -296,8 +322,11 @@ pub fn render_markdown(s: &EffectStudy) -> String {
     for r in &s.rows {
         let _ = write!(
             out,
-            "| {} | {:.1} | {:.1}% | {} |",
+            "| {} | {} | {:.1}% | {} | {:.1} | {:.1}% | {} |",
             r.name,
+            r.ops_needing,
+            100.0 * r.ops_share,
+            r.ops_saved.map_or(String::new(), |o| o.to_string()),
             r.cost_ns,
             100.0 * r.cost_share,
             if r.saved_ns.is_nan() {
@@ -342,7 +371,10 @@ pub fn render_markdown(s: &EffectStudy) -> String {
     }
     let _ = writeln!(
         out,
-        "\nAlone: one call with only that effect's bit added to the always-on terms, minus \
+        "\nOps: floating-point operations of one `forces` call (adds, multiplies, divides and \
+         sin/cos calls, as model-gen writes them); needing it: those of the term groups \
+         that carry this effect (with any others), i.e. what turning it alone off saves from \
+         all on; saved when off: from the scene's choice. Alone: one call with only that effect's bit added to the always-on terms, minus \
          the always-on call; terms that need this effect and another are not in it. Saved \
          when off: the call with the scene's effects minus the call with this effect also off. Each time \
          is the best of {BATCHES} batches of {CALLS} calls; differences of a few ns are \
@@ -351,6 +383,40 @@ pub fn render_markdown(s: &EffectStudy) -> String {
          times; a field the reduced run lacks counts as 0."
     );
     out
+}
+
+/// `effects.svg` in the study's directory: per effect, the share of the all-on force
+/// operations that need it, and its influence (max Δ tip / max tip, log scale). Both come
+/// from operation counts and runs, not timings, so the plot is the same on every machine.
+pub fn write_plot(s: &EffectStudy) -> Result<PathBuf, DriverError> {
+    let influence = s
+        .rows
+        .iter()
+        .map(|r| match &r.influence {
+            Outcome::Measured(i) => i.max_difference,
+            _ => f64::NAN,
+        })
+        .collect();
+    let title = format!("Effects of scene `{}`: cost and influence", s.scene);
+    let chart = BarChart {
+        title: &title,
+        categories: s.rows.iter().map(|r| r.name.as_str()).collect(),
+        panels: vec![
+            BarPanel {
+                y_label: "force ops needing it / all-on ops",
+                values: s.rows.iter().map(|r| r.ops_share).collect(),
+                log: false,
+            },
+            BarPanel {
+                y_label: "max |Δ tip| / max |tip| when off",
+                values: influence,
+                log: true,
+            },
+        ],
+    };
+    let path = s.dir.join("effects.svg");
+    write_bars_svg(&path, &chart)?;
+    Ok(path)
 }
 
 #[cfg(test)]

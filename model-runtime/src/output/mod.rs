@@ -11,7 +11,10 @@ mod summary;
 use std::path::PathBuf;
 
 pub use csv::{format_value, CsvWriter, Sink};
-pub use plot::{downsample, nice_ticks, render_svg, write_svg, LinePlot, Panel, Series};
+pub use plot::{
+    downsample, nice_ticks, render_bars_svg, render_svg, write_bars_svg, write_svg, BarChart,
+    BarPanel, LinePlot, Panel, Series,
+};
 pub use progress::{Progress, RateLimiter};
 pub use summary::{write_json_atomic, RunDir, SUMMARY_FILE, TIMESERIES_FILE};
 

@@ -375,6 +375,164 @@ pub fn write_svg(path: &Path, plot: &LinePlot) -> Result<(), OutputError> {
     write_atomic(path, svg.as_bytes())
 }
 
+/// One panel of a bar chart: a value per category (NaN: none, drawn as "n/a").
+#[derive(Debug, Clone)]
+pub struct BarPanel<'a> {
+    pub y_label: &'a str,
+    pub values: Vec<f64>,
+    /// Decades on the y axis (values ≤ 0 are written "0" instead of a bar).
+    pub log: bool,
+}
+
+/// Bars over named categories, one or more stacked panels sharing the categories.
+#[derive(Debug, Clone)]
+pub struct BarChart<'a> {
+    pub title: &'a str,
+    pub categories: Vec<&'a str>,
+    pub panels: Vec<BarPanel<'a>>,
+}
+
+/// Bar charts share the line plots' axes and ticks; a log panel is drawn on log10 of
+/// the values with ticks at whole decades, so its labels stay `1e-3` style and exact.
+pub fn render_bars_svg(chart: &BarChart) -> Result<String, OutputError> {
+    let fail = |e: &dyn std::fmt::Display| OutputError::Plot {
+        title: chart.title.to_string(),
+        message: e.to_string(),
+    };
+    let n = chart.categories.len();
+    if n == 0 || chart.panels.is_empty() {
+        return Err(fail(&"no categories or no panels"));
+    }
+    if let Some(p) = chart.panels.iter().find(|p| p.values.len() != n) {
+        return Err(fail(&format!(
+            "panel `{}` has {} values for {n} categories",
+            p.y_label,
+            p.values.len()
+        )));
+    }
+    let npanels = chart.panels.len() as u32;
+    let (width, height) = (
+        (110 * n as u32 + LEFT_AREA + 2 * MARGIN).max(600),
+        60 + 360 * npanels,
+    );
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| fail(&e))?;
+        let body = root
+            .titled(chart.title, (FONT, 22).into_font().color(&BLACK))
+            .map_err(|e| fail(&e))?;
+        let areas = body.split_evenly((chart.panels.len(), 1));
+        for (k, (panel, area)) in chart.panels.iter().zip(areas.iter()).enumerate() {
+            let shown: Vec<Option<f64>> = panel
+                .values
+                .iter()
+                .map(|&v| match (v.is_finite(), panel.log) {
+                    (false, _) => None,
+                    (true, true) if v <= 0.0 => None,
+                    (true, true) => Some(v.log10()),
+                    (true, false) => Some(v),
+                })
+                .collect();
+            let (lo, hi) = extent(shown.iter().flatten()).unwrap_or((0.0, 1.0));
+            let (y0, y1, ticks, step) = if panel.log {
+                // A bar at a whole decade gets one more above it, so it does not touch
+                // the frame.
+                let top = if hi.ceil() - hi < 0.2 {
+                    hi.ceil() + 1.0
+                } else {
+                    hi.ceil()
+                };
+                let (a, b) = (lo.floor() - 1.0, top.max(lo.floor() + 1.0));
+                let ticks: Vec<f64> = (a as i64..=b as i64).map(|d| d as f64).collect();
+                (a, b, ticks, 1.0)
+            } else {
+                let (a, b) = widen(lo.min(0.0), hi.max(0.0));
+                let (a, b) = (a, b + 0.08 * (b - a));
+                let (t, s) = nice_ticks(a, b, 6);
+                (a, b, t, s)
+            };
+            let mag = y0.abs().max(y1.abs());
+            let mut c = ChartBuilder::on(area)
+                .margin(MARGIN)
+                .x_label_area_size(if k + 1 == chart.panels.len() { 40 } else { 30 })
+                .y_label_area_size(LEFT_AREA)
+                .build_cartesian_2d(
+                    Axis {
+                        lo: 0.0,
+                        hi: n as f64,
+                        ticks: (0..n).map(|i| i as f64 + 0.5).collect(),
+                    },
+                    Axis {
+                        lo: y0,
+                        hi: y1,
+                        ticks,
+                    },
+                )
+                .map_err(|e| fail(&e))?;
+            let x_fmt = |v: &f64| {
+                chart
+                    .categories
+                    .get(v.floor().max(0.0) as usize)
+                    .map_or(String::new(), |s| s.to_string())
+            };
+            let y_fmt = |v: &f64| {
+                if panel.log {
+                    format!("1e{}", *v as i64)
+                } else {
+                    tick_label(*v, step, mag)
+                }
+            };
+            c.configure_mesh()
+                .x_label_formatter(&x_fmt)
+                .y_label_formatter(&y_fmt)
+                .y_desc(panel.y_label)
+                .label_style((FONT, 13))
+                .axis_desc_style((FONT, 16))
+                .bold_line_style(BLACK.mix(0.12))
+                .light_line_style(TRANSPARENT)
+                .disable_x_mesh()
+                .draw()
+                .map_err(|e| fail(&e))?;
+            let base = if panel.log { y0 } else { 0.0 };
+            let color = PALETTE[k % PALETTE.len()];
+            c.draw_series(shown.iter().enumerate().filter_map(|(i, v)| {
+                v.map(|v| {
+                    Rectangle::new(
+                        [(i as f64 + 0.15, base), (i as f64 + 0.85, v)],
+                        color.filled(),
+                    )
+                })
+            }))
+            .map_err(|e| fail(&e))?;
+            // A value with no bar says why.
+            let notes = panel.values.iter().enumerate().filter_map(|(i, v)| {
+                let text = if !v.is_finite() {
+                    "n/a"
+                } else if panel.log && *v <= 0.0 {
+                    "0"
+                } else {
+                    return None;
+                };
+                Some(Text::new(
+                    text,
+                    (i as f64 + 0.4, base + 0.04 * (y1 - y0)),
+                    (FONT, 13),
+                ))
+            });
+            c.draw_series(notes).map_err(|e| fail(&e))?;
+        }
+        root.present().map_err(|e| fail(&e))?;
+    }
+    Ok(svg)
+}
+
+/// Render and write atomically.
+pub fn write_bars_svg(path: &Path, chart: &BarChart) -> Result<(), OutputError> {
+    let svg = render_bars_svg(chart)?;
+    write_atomic(path, svg.as_bytes())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -409,6 +567,45 @@ mod tests {
         assert_eq!(pts.first(), Some(&(x[0], y[0])));
         assert_eq!(pts.last(), Some(&(x[n - 1], y[n - 1])));
         assert!(pts.windows(2).all(|w| w[0].0 < w[1].0));
+    }
+
+    #[test]
+    fn bar_chart_draws_a_bar_per_value_and_notes_the_rest() {
+        let chart = BarChart {
+            title: "t",
+            categories: vec!["a", "b", "c", "d"],
+            panels: vec![
+                BarPanel {
+                    y_label: "share",
+                    values: vec![0.5, 0.25, f64::NAN, 0.0],
+                    log: false,
+                },
+                BarPanel {
+                    y_label: "change",
+                    values: vec![1e-3, 2.0, 0.0, f64::NAN],
+                    log: true,
+                },
+            ],
+        };
+        let svg = render_bars_svg(&chart).expect("renders");
+        // 3 + 2 bars (a zero bar on a linear axis is still a bar) besides the background.
+        assert_eq!(svg.matches("<rect").count() - 1, 5, "{svg}");
+        let texts: Vec<&str> = svg
+            .split("<text")
+            .skip(1)
+            .filter_map(|t| t.split_once('>')?.1.split_once("</text>"))
+            .map(|(t, _)| t.trim())
+            .collect();
+        let count = |s: &str| texts.iter().filter(|t| **t == s).count();
+        assert_eq!(count("n/a"), 2, "{texts:?}");
+        assert_eq!(
+            count("0"),
+            2,
+            "the log zero and the linear axis' 0 tick: {texts:?}"
+        );
+        assert_eq!(count("1e-3"), 1, "{texts:?}");
+        assert_eq!(count("d"), 2, "{texts:?}");
+        assert_eq!(svg, render_bars_svg(&chart).expect("renders"));
     }
 
     #[test]

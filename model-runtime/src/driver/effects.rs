@@ -494,9 +494,18 @@ plots = false
                     all & !(1 << desc.effects.iter().position(|x| x.name == e).unwrap())
                 });
                 eval_counters::take();
-                run_scene(&scene, &RunOptions::default())
+                let report = run_scene(&scene, &RunOptions::default())
                     .unwrap_or_else(|e| panic!("{method}, {off:?} off: {e}"));
                 let counts = eval_counters::take();
+                // The summary names the effects that were evaluated.
+                let names: Vec<&str> = desc
+                    .effects
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, _)| on & (1 << k) != 0)
+                    .map(|(_, e)| e.name)
+                    .collect();
+                assert_eq!(report.summary.effects_on, names, "{method}, {off:?} off");
                 let functions: &[&str] = if method == "dopri5" {
                     &["forces"]
                 } else {

@@ -1,7 +1,9 @@
 //! `flexarm effects`: what each effect costs in the right-hand side and what it changes
 //! in the result, so a user can decide which effects a scene needs.
 //!
-//! Cost: the measured time of one `forces` call with only that effect's bit on, minus
+//! Cost: the operations of the force groups that need the effect (counted by model-gen
+//! in the code it writes, `Model::force_groups`: exact and machine-independent), and the
+//! measured time of one `forces` call with only that effect's bit on, minus
 //! the time with no bit on (the always-on terms), the best of several batches of many
 //! calls (the minimum is the least disturbed by other work on the machine). Influence:
 //! the scene run once as given, and once per effect the scene has on with that effect
@@ -14,6 +16,7 @@ use std::time::Instant;
 
 use super::{build_model, run_scene, DriverError, RunOptions};
 use crate::model::Model;
+use crate::output::{write_bars_svg, BarChart, BarPanel};
 use crate::scene::Scene;
 
 /// Calls per timed batch, and batches (the fastest one counts).
@@ -35,6 +38,13 @@ pub struct EffectRow {
     /// (NaN when the scene has it off): it also counts the terms this effect shares with
     /// others (a term needs all its effects).
     pub saved_ns: f64,
+    /// Operations of one `forces` call in the groups that need this effect (with any
+    /// others): what turning it alone off saves from the all-on call.
+    pub ops_needing: u64,
+    /// `ops_needing` over the operations of the all-on call.
+    pub ops_share: f64,
+    /// Operations saved by turning it off from the scene's choice (None: off there).
+    pub ops_saved: Option<u64>,
     pub influence: Outcome,
 }
 
@@ -69,6 +79,12 @@ pub struct EffectStudy {
     pub baseline_ns: f64,
     pub all_ns: f64,
     pub scene_ns: f64,
+    /// Operations of one `forces` call with no effect, all and the scene's effects on,
+    /// and of one `mass` call (not switched by effects).
+    pub baseline_ops: u64,
+    pub all_ops: u64,
+    pub scene_ops: u64,
+    pub mass_ops: u64,
     /// The tip fields of the scene's run and their max |tip|.
     pub full_peaks: Vec<(String, f64)>,
     pub rows: Vec<EffectRow>,
@@ -88,6 +104,7 @@ pub fn study_effects(scene: &Scene, options: &RunOptions) -> Result<EffectStudy,
         .filter(|(_, e)| scene.effect_enabled(e.name))
         .fold(0u64, |m, (k, _)| m | 1 << k);
     let [baseline_ns, all_ns, scene_ns] = time_forces(model.as_ref(), [0, all, scene_mask])?;
+    let ops = |mask: u64| model.force_operations(mask).total();
 
     let mut quiet = options.clone();
     quiet.progress = false;
@@ -139,12 +156,16 @@ pub fn study_effects(scene: &Scene, options: &RunOptions) -> Result<EffectStudy,
         } else {
             Outcome::OffInScene
         };
+        let ops_needing = ops(all) - ops(all & !(1 << k));
         rows.push(EffectRow {
             name: e.name.to_string(),
             on_in_scene,
             cost_ns,
             cost_share: cost_ns / all_ns,
             saved_ns,
+            ops_needing,
+            ops_share: ops_needing as f64 / ops(all).max(1) as f64,
+            ops_saved: on_in_scene.then(|| ops(scene_mask) - ops(scene_mask & !(1 << k))),
             influence,
         });
     }
@@ -153,6 +174,10 @@ pub fn study_effects(scene: &Scene, options: &RunOptions) -> Result<EffectStudy,
         baseline_ns,
         all_ns,
         scene_ns,
+        baseline_ops: ops(0),
+        all_ops: ops(all),
+        scene_ops: ops(scene_mask),
+        mass_ops: model.mass_operations().total(),
         full_peaks,
         rows,
         dir: full.dir,
@@ -270,9 +295,10 @@ pub fn render_markdown(s: &EffectStudy) -> String {
     let _ = writeln!(out, "# Effects of scene `{}`\n", s.scene);
     let _ = writeln!(
         out,
-        "One `forces` call: {:.0} ns with no effect on (always-on terms), {:.0} ns with all on, \
-         {:.0} ns with the scene's effects on.",
-        s.baseline_ns, s.all_ns, s.scene_ns
+        "One `forces` call: {} operations ({:.0} ns) with no effect on (always-on terms), \
+         {} ({:.0} ns) with all on, {} ({:.0} ns) with the scene's effects on; one `mass` \
+         call: {} operations, whatever the effects.",
+        s.baseline_ops, s.baseline_ns, s.all_ops, s.all_ns, s.scene_ops, s.scene_ns, s.mass_ops
     );
     let peaks: Vec<String> = s
         .full_peaks
@@ -282,13 +308,13 @@ pub fn render_markdown(s: &EffectStudy) -> String {
     let _ = writeln!(out, "Scene's run: {}.\n", peaks.join(", "));
     let _ = write!(
         out,
-        "| effect | alone: extra ns/call | share of all-on | saved when off: ns/call |"
+        "| effect | ops needing it | share of all-on ops | ops saved when off | alone: extra ns/call | share of all-on | saved when off: ns/call |"
     );
     for f in &fields {
         let _ = write!(out, " Δ max \\|{f}_tip\\| |");
     }
     let _ = writeln!(out, " max Δ tip / max tip | note |");
-    let _ = write!(out, "|---|---:|---:|---:|");
+    let _ = write!(out, "|---|---:|---:|---:|---:|---:|---:|");
     for _ in &fields {
         let _ = write!(out, "---:|");
     }
@@ -296,8 +322,11 @@ pub fn render_markdown(s: &EffectStudy) -> String {
     for r in &s.rows {
         let _ = write!(
             out,
-            "| {} | {:.1} | {:.1}% | {} |",
+            "| {} | {} | {:.1}% | {} | {:.1} | {:.1}% | {} |",
             r.name,
+            r.ops_needing,
+            100.0 * r.ops_share,
+            r.ops_saved.map_or(String::new(), |o| o.to_string()),
             r.cost_ns,
             100.0 * r.cost_share,
             if r.saved_ns.is_nan() {
@@ -342,7 +371,10 @@ pub fn render_markdown(s: &EffectStudy) -> String {
     }
     let _ = writeln!(
         out,
-        "\nAlone: one call with only that effect's bit added to the always-on terms, minus \
+        "\nOps: floating-point operations of one `forces` call (adds, multiplies, divides and \
+         sin/cos calls, as model-gen writes them); needing it: those of the term groups \
+         that carry this effect (with any others), i.e. what turning it alone off saves from \
+         all on; saved when off: from the scene's choice. Alone: one call with only that effect's bit added to the always-on terms, minus \
          the always-on call; terms that need this effect and another are not in it. Saved \
          when off: the call with the scene's effects minus the call with this effect also off. Each time \
          is the best of {BATCHES} batches of {CALLS} calls; differences of a few ns are \
@@ -351,4 +383,183 @@ pub fn render_markdown(s: &EffectStudy) -> String {
          times; a field the reduced run lacks counts as 0."
     );
     out
+}
+
+/// `effects.svg` in the study's directory: per effect, the share of the all-on force
+/// operations that need it, and its influence (max Δ tip / max tip, log scale). Both come
+/// from operation counts and runs, not timings, so the plot is the same on every machine.
+pub fn write_plot(s: &EffectStudy) -> Result<PathBuf, DriverError> {
+    let influence = s
+        .rows
+        .iter()
+        .map(|r| match &r.influence {
+            Outcome::Measured(i) => i.max_difference,
+            _ => f64::NAN,
+        })
+        .collect();
+    let title = format!("Effects of scene `{}`: cost and influence", s.scene);
+    let chart = BarChart {
+        title: &title,
+        categories: s.rows.iter().map(|r| r.name.as_str()).collect(),
+        panels: vec![
+            BarPanel {
+                y_label: "force ops needing it / all-on ops",
+                values: s.rows.iter().map(|r| r.ops_share).collect(),
+                log: false,
+            },
+            BarPanel {
+                y_label: "max |Δ tip| / max |tip| when off",
+                values: influence,
+                log: true,
+            },
+        ],
+    };
+    let path = s.dir.join("effects.svg");
+    write_bars_svg(&path, &chart)?;
+    Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    //! Disabled groups are never evaluated. The generated code of model-runtime's own
+    //! unit-test build reports each group it enters (`model::eval_counters`); a short run
+    //! of a scene through the real driver, with one effect off at a time, must never
+    //! enter a group that needs that effect, and must enter every group whose effects
+    //! are all on.
+
+    use crate::driver::{parse, run_scene, RunOptions};
+    use crate::model::{eval_counters, Model};
+    use crate::registry::FlexibleArm4;
+
+    /// A free arm (no prescribed coordinate, so every effect can be off) driven by a hub
+    /// torque, under gravity, with a velocity field so every term is live. `method` is
+    /// the solver: generalized-α also calls the analytic force Jacobians.
+    fn scene_text(method: &str, off: &str) -> String {
+        format!(
+            r#"
+model = "flexible_arm"
+modes = {{ v = 4, w = 4 }}
+duration = 0.01
+effects_off = [{off}]
+
+[initial]
+v = [0.01, 0.0, 0.0, 0.0]
+v_dot = [0.1, 0.0, 0.0, 0.0]
+theta_dot = 1.0
+{w}{d}
+[inputs]
+T = {{ kind = "constant", value = 0.5 }}
+
+[solver]
+method = "{method}"
+{step}
+
+[output]
+every = 0.005
+plots = false
+"#,
+            step = if method == "dopri5" { "" } else { "dt = 1e-3" },
+            // A coordinate an effect carries is gone when it is off: no initial value.
+            w = if off.contains("vertical") {
+                ""
+            } else {
+                "w = [0.01, 0.0, 0.0, 0.0]\nw_dot = [0.1, 0.0, 0.0, 0.0]\n"
+            },
+            d = if off.contains("hub_translation") {
+                ""
+            } else {
+                "d_dot = 0.1\n"
+            },
+        )
+    }
+
+    #[test]
+    fn groups_of_an_effect_that_is_off_are_never_entered() {
+        let tmp = tempfile::tempdir().expect("temp dir");
+        let desc = FlexibleArm4::description();
+        let masks: Vec<u64> = FlexibleArm4::FORCE_GROUPS.iter().map(|g| g.mask).collect();
+        let all = desc.all_effects();
+        let mut checked = 0;
+        for method in ["dopri5", "generalized-alpha"] {
+            // None: all on, then each effect alone off.
+            let cases = std::iter::once(None).chain(desc.effects.iter().map(|e| Some(e.name)));
+            for off in cases {
+                let quoted = off.map(|e| format!("\"{e}\"")).unwrap_or_default();
+                let mut scene = parse(&scene_text(method, &quoted), "counters.toml")
+                    .unwrap_or_else(|e| panic!("scene: {}", e.render()));
+                scene.output.dir = tmp
+                    .path()
+                    .join(format!("{method}_{}", off.unwrap_or("all")));
+                let on = off.map_or(all, |e| {
+                    all & !(1 << desc.effects.iter().position(|x| x.name == e).unwrap())
+                });
+                eval_counters::take();
+                let report = run_scene(&scene, &RunOptions::default())
+                    .unwrap_or_else(|e| panic!("{method}, {off:?} off: {e}"));
+                let counts = eval_counters::take();
+                // The summary names the effects that were evaluated.
+                let names: Vec<&str> = desc
+                    .effects
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, _)| on & (1 << k) != 0)
+                    .map(|(_, e)| e.name)
+                    .collect();
+                assert_eq!(report.summary.effects_on, names, "{method}, {off:?} off");
+                let functions: &[&str] = if method == "dopri5" {
+                    &["forces"]
+                } else {
+                    &["forces", "force_jacobians"]
+                };
+                for function in functions {
+                    for &mask in &masks {
+                        let n = counts
+                            .get(&("FlexibleArm4", function, mask))
+                            .copied()
+                            .unwrap_or(0);
+                        if mask & on == mask {
+                            assert!(n > 0, "{method}, {off:?} off: {function} group {mask:#x} (all its effects on) never entered");
+                        } else {
+                            assert_eq!(n, 0, "{method}, {off:?} off: {function} group {mask:#x} entered {n} times");
+                        }
+                        checked += 1;
+                    }
+                }
+                // Nothing but this model's groups was reported.
+                assert!(counts
+                    .keys()
+                    .all(|(m, _, mask)| *m == "FlexibleArm4" && masks.contains(mask)));
+            }
+        }
+        println!("{checked} (run, function, group) pairs checked");
+    }
+
+    /// The count itself: `force_operations` of a mask is the sum over the groups the
+    /// counters see entered by one `forces` call with that mask.
+    #[test]
+    fn one_forces_call_enters_exactly_the_groups_it_is_charged_for() {
+        let desc = FlexibleArm4::description();
+        let arm = FlexibleArm4::new(&desc.defaults(), crate::model::Basis::default())
+            .expect("arm builds");
+        let n = desc.dim();
+        let (q, mut f) = (vec![0.01; n], vec![0.0; n]);
+        let inputs = vec![0.1; desc.inputs.len()];
+        for mask in [0, desc.all_effects(), 0b1010_1010, 0b0101_0101] {
+            eval_counters::take();
+            arm.forces(0.0, &q, &q, &inputs, &q, mask, &mut f)
+                .expect("forces");
+            let entered: crate::model::OpCount = eval_counters::take()
+                .iter()
+                .map(|((_, _, m), k)| {
+                    assert_eq!(*k, 1);
+                    FlexibleArm4::FORCE_GROUPS
+                        .iter()
+                        .find(|g| g.mask == *m)
+                        .expect("a known group")
+                        .ops
+                })
+                .sum();
+            assert_eq!(entered, arm.force_operations(mask), "mask {mask:#b}");
+        }
+    }
 }

@@ -819,7 +819,7 @@ pub fn emit(
         "/// The `{}` model, generated from its spec by model-gen.",
         model.name
     );
-    let _ = writeln!(s, "pub struct {name} {{ p: Vec<f64>, c: Vec<f64>, tb: Vec<Vec<f64>>, flat: Vec<f64>, m0: Vec<f64>, desc: {rt}::model::ModelDescription }}");
+    let _ = writeln!(s, "pub struct {name} {{ p: Vec<f64>, c: Vec<f64>, tb: Vec<Vec<f64>>, flat: Vec<f64>, m0: Vec<f64>, m0_groups: Vec<(u64, Vec<f64>)>, desc: {rt}::model::ModelDescription }}");
     // Description.
     let mut coords = String::new();
     for (c, o) in &lay.coords {
@@ -899,16 +899,37 @@ pub fn emit(
         .join(", ");
     // The constant part of M is formed once, at construction; only the terms that depend
     // on the coordinates are evaluated per call.
+    // Both parts are switched by the effects like the forces: the constant part keeps one
+    // matrix per effect group (summed in group order, so a group switched off gives the
+    // same bits as its parameters set to zero), the rest sits behind mask tests.
     let mut mass_body = String::new();
     let mut mass_const = String::new();
-    for (_mask, ks) in group_by_mask(&lay, true) {
-        for k in ks {
-            let code = term_code(&lay, k, &lay.terms[k], model)?;
-            if lay.terms[k].time.is_empty() {
-                mass_const.push_str(&code);
-            } else {
-                mass_body.push_str(&code);
+    let mut const_mask = 0u64;
+    for (mask, ks) in group_by_mask(&lay, true) {
+        let (constant, varying): (Vec<usize>, Vec<usize>) =
+            ks.into_iter().partition(|k| lay.terms[*k].time.is_empty());
+        if !constant.is_empty() {
+            const_mask |= mask;
+            let _ = writeln!(
+                mass_const,
+                "{{\nlet mut m = vec![0.0_f64; {}];",
+                lay.dim * lay.dim
+            );
+            for k in constant {
+                mass_const.push_str(&term_code(&lay, k, &lay.terms[k], model)?);
             }
+            let _ = writeln!(mass_const, "groups.push(({mask:#x}_u64, m));\n}}");
+        }
+        if !varying.is_empty() {
+            if mask == 0 {
+                mass_body.push_str("{\n");
+            } else {
+                let _ = writeln!(mass_body, "if on & {mask:#x} == {mask:#x} {{");
+            }
+            for k in varying {
+                mass_body.push_str(&term_code(&lay, k, &lay.terms[k], model)?);
+            }
+            mass_body.push_str("}\n");
         }
     }
     let length_code = match length {
@@ -973,17 +994,31 @@ impl {name} {{
         }}
         let c = vec![{coefs}];
         let flat: Vec<f64> = tb.iter().flatten().copied().collect();
-        let m0 = Self::constant_mass(&c, &flat)?;
-        Ok(Self {{ p: p.to_vec(), c, tb, flat, m0, desc }})
+        let m0_groups = Self::constant_mass(&c, &flat)?;
+        let mut m0 = vec![0.0_f64; {dim2}];
+        Self::add_groups(&m0_groups, u64::MAX, &mut m0);
+        Ok(Self {{ p: p.to_vec(), c, tb, flat, m0, m0_groups, desc }})
     }}
 
-    /// The part of M that does not depend on the coordinates.
-    fn constant_mass(c: &[f64], flat: &[f64]) -> Result<Vec<f64>, {rt}::model::ModelError> {{
+    /// The part of M that does not depend on the coordinates, one matrix per effect
+    /// group (by mask).
+    fn constant_mass(c: &[f64], flat: &[f64]) -> Result<Vec<(u64, Vec<f64>)>, {rt}::model::ModelError> {{
         let c: &[f64; {ncoef}] = {rt}::model::fixed("coefficients", c)?;
         let tb: &[f64; {nflat}] = {rt}::model::fixed("tables", flat)?;
-        let mut m = vec![0.0_f64; {dim2}];
+        let mut groups = Vec::new();
         {mass_const}
-        Ok(m)
+        Ok(groups)
+    }}
+
+    /// Add the constant groups whose effects are all on, in group order.
+    fn add_groups(groups: &[(u64, Vec<f64>)], on: u64, m: &mut [f64]) {{
+        for (mask, g) in groups {{
+            if on & mask == *mask {{
+                for (a, b) in m.iter_mut().zip(g) {{
+                    *a += *b;
+                }}
+            }}
+        }}
     }}
 
     /// The tables the model reads.
@@ -1145,13 +1180,18 @@ impl {name} {{
         jac_body.push_str("}\n");
         pot_body.push_str("}\n");
     }
-    let mut mass_ops = Ops::default();
-    for t in lay
-        .terms
-        .iter()
-        .filter(|t| t.accel.is_some() && !t.time.is_empty())
-    {
-        mass_ops += term_ops(&lay, t);
+    let mut mass_groups = Vec::new();
+    for (mask, ks) in group_by_mask(&lay, true) {
+        let mut ops = Ops::default();
+        for k in ks.iter().filter(|k| !lay.terms[**k].time.is_empty()) {
+            ops += term_ops(&lay, &lay.terms[*k]);
+        }
+        if ops != Ops::default() {
+            mass_groups.push(format!(
+                "{rt}::model::GroupCost {{ mask: {mask:#x}, ops: {} }}",
+                ops.code(rt)
+            ));
+        }
     }
     let _ = writeln!(
         s,
@@ -1160,13 +1200,13 @@ impl {name} {{
     /// Operations of each group of force terms (one per effect combination, gated by
     /// `on & mask == mask`), counted as written (model-gen's `emit::Ops`).
     pub const FORCE_GROUPS: &'static [{rt}::model::GroupCost] = &[{groups}];
-    /// Operations of the coordinate-dependent part of the mass matrix per call (the
-    /// constant part is formed once, at construction).
-    pub const MASS_OPS: {rt}::model::OpCount = {mass_ops};
+    /// Operations of each group of coordinate-dependent mass terms (the constant part is
+    /// formed once, at construction).
+    pub const MASS_GROUPS: &'static [{rt}::model::GroupCost] = &[{mass_groups}];
 }}
 "#,
         groups = groups.join(",\n"),
-        mass_ops = mass_ops.code(rt)
+        mass_groups = mass_groups.join(", ")
     );
     let tip_arms: String = lay
         .fields
@@ -1248,24 +1288,27 @@ impl {rt}::model::Model for {name} {{
         Self::FORCE_GROUPS
     }}
 
-    fn mass_operations(&self) -> {rt}::model::OpCount {{
-        Self::MASS_OPS
+    fn mass_groups(&self) -> &'static [{rt}::model::GroupCost] {{
+        Self::MASS_GROUPS
     }}
 
     fn parameters(&self) -> &[f64] {{
         &self.p
     }}
 
-    fn mass(&self, q: &[f64], m: &mut [f64]) -> Result<(), {rt}::model::ModelError> {{
+    fn mass(&self, q: &[f64], on: u64, m: &mut [f64]) -> Result<(), {rt}::model::ModelError> {{
         {rt}::model::check_len("q", q.len(), {dim})?;
         {rt}::model::check_len("mass matrix", m.len(), {dim2})?;
         let q: &[f64; {dim}] = {rt}::model::fixed("q", q)?;
         let m: &mut [f64; {dim2}] = {rt}::model::fixed_mut("mass matrix", m)?;
         let c: &[f64; {ncoef}] = {rt}::model::fixed("coefficients", &self.c)?;
         let tb: &[f64; {nflat}] = {rt}::model::fixed("tables", &self.flat)?;
-        m.copy_from_slice(&self.m0);
-        // The mass matrix carries every effect's inertia (switching effects off removes
-        // forces; coordinates an effect carries are removed by the runtime).
+        if on & {const_mask:#x} == {const_mask:#x} {{
+            m.copy_from_slice(&self.m0);
+        }} else {{
+            m.fill(0.0);
+            Self::add_groups(&self.m0_groups, on, m);
+        }}
         {mass_body}
         Ok(())
     }}
@@ -1307,9 +1350,14 @@ pub fn interpret_mass(
     tb: &[Vec<f64>],
     model: &Model,
     q: &[f64],
+    on: u64,
 ) -> Vec<f64> {
     let mut m = vec![0.0; lay.dim * lay.dim];
-    for t in lay.terms.iter().filter(|t| t.accel.is_some()) {
+    for t in lay
+        .terms
+        .iter()
+        .filter(|t| t.accel.is_some() && on & t.mask == t.mask)
+    {
         let k = eval_coef(lay, &t.coef, p);
         for_each_slots(lay, t, &mut |idx| {
             let v = k

@@ -697,7 +697,7 @@ pub fn linearize(
     let input_forces = submatrix(&dfdi, &free, &(0..ni).collect::<Vec<_>>());
 
     let mut mm = vec![0.0; n * n];
-    model.mass(&q, &mut mm)?;
+    model.mass(&q, op.effects, &mut mm)?;
     check_finite_output("mass entry", "nothing: the operating point", &mm)?;
     let full_mass = DMatrix::from_row_slice(n, n, &mm);
     let mass = submatrix(&full_mass, &free, &free);
@@ -802,7 +802,7 @@ mod tests {
         fn mass_is_constant(&self) -> bool {
             true
         }
-        fn mass(&self, _q: &[f64], m: &mut [f64]) -> Result<(), ModelError> {
+        fn mass(&self, _q: &[f64], _effects: u64, m: &mut [f64]) -> Result<(), ModelError> {
             let n = self.m.nrows();
             for i in 0..n {
                 for j in 0..n {
@@ -887,7 +887,7 @@ mod tests {
         fn mass_is_constant(&self) -> bool {
             false
         }
-        fn mass(&self, q: &[f64], m: &mut [f64]) -> Result<(), ModelError> {
+        fn mass(&self, q: &[f64], _effects: u64, m: &mut [f64]) -> Result<(), ModelError> {
             let [i, mass, ..] = self.p;
             m.copy_from_slice(&[i + mass * q[1] * q[1], 0.0, 0.0, mass]);
             Ok(())

@@ -235,8 +235,10 @@ pub trait Model: Send + Sync {
     /// Whether M is independent of q (then it is factored once).
     fn mass_is_constant(&self) -> bool;
 
-    /// The generalized mass matrix, row-major `dim x dim`.
-    fn mass(&self, q: &[f64], m: &mut [f64]) -> Result<(), ModelError>;
+    /// The generalized mass matrix, row-major `dim x dim`, with the inertia of the effects
+    /// in the `effects` mask (as for [`Model::forces`]): switching `payload_inertia` off
+    /// must remove the payload's rotary inertia from M too, not only its forces.
+    fn mass(&self, q: &[f64], effects: u64, m: &mut [f64]) -> Result<(), ModelError>;
 
     /// The generalized forces. `frac` holds D^alpha of the coordinates (the runtime's
     /// fractional operator; the velocities for Kelvin-Voigt damping); `effects` is the bit
@@ -271,10 +273,21 @@ pub trait Model: Send + Sync {
             .sum()
     }
 
-    /// Operations of one `mass` call (its coordinate-dependent part; all effects: the
-    /// mass matrix is not switched by effects).
-    fn mass_operations(&self) -> OpCount {
-        OpCount::default()
+    /// Operation counts of the groups of coordinate-dependent mass terms (empty if the
+    /// model does not know).
+    fn mass_groups(&self) -> &'static [GroupCost] {
+        &[]
+    }
+
+    /// Operations of one `mass` call with effect mask `effects` (its coordinate-dependent
+    /// part; the constant part is formed at construction, and re-summed, one add per
+    /// entry and group, only when some of its groups are off).
+    fn mass_operations(&self, effects: u64) -> OpCount {
+        self.mass_groups()
+            .iter()
+            .filter(|g| g.mask & effects == g.mask)
+            .map(|g| g.ops)
+            .sum()
     }
 
     /// Analytic Jacobians of the forces, df/dq, df/du and df/d(frac) (row-major
@@ -315,9 +328,10 @@ pub fn kinetic_energy(
     model: &dyn Model,
     q: &[f64],
     u: &[f64],
+    effects: u64,
     m: &mut [f64],
 ) -> Result<f64, ModelError> {
-    model.mass(q, m)?;
+    model.mass(q, effects, m)?;
     let n = u.len();
     let mut t = 0.0;
     for i in 0..n {

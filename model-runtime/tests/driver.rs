@@ -580,7 +580,7 @@ fn linearization_matches_differences_of_the_equations() {
             u[i] = uf[k];
         }
         let mut m = vec![0.0; n * n];
-        model.mass(&q, &mut m).unwrap();
+        model.mass(&q, plan.effects, &mut m).unwrap();
         let mut f = vec![0.0; n];
         model
             .forces(0.0, &q, &u, inputs, &u, plan.effects, &mut f)

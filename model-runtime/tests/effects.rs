@@ -109,6 +109,76 @@ fn an_effect_off_equals_its_parameters_zeroed() {
         }
         println!("{effect}: off vs {params:?} = 0: max relative difference {worst:.2e}");
         assert!(worst <= 1e-12, "{effect}: {worst:e}");
+        // The mass matrix is switched too (the payload's rotary inertia is in M).
+        let q: Vec<f64> = (0..n).map(|_| 0.05 * rng.next()).collect();
+        let (mut m_off, mut m_zero, mut m_on) =
+            (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+        full.mass(&q, all & !bit, &mut m_off).expect("mass");
+        reduced.mass(&q, all, &mut m_zero).expect("mass");
+        full.mass(&q, all, &mut m_on).expect("mass");
+        assert_eq!(m_off, m_zero, "{effect}: mass matrix off vs zeroed");
+        if *effect == "payload_inertia" {
+            assert_ne!(m_off, m_on, "the payload's inertia is in M");
+        }
+    }
+}
+
+/// Tip trajectories of the default scene (0.3 s, RK4) with `extra` added at the top level
+/// and `parameters` as its `[parameters]` table.
+fn default_tips(extra: &str, parameters: &str, name: &str, dir: &Path) -> (Vec<f64>, Vec<f64>) {
+    let text = std::fs::read_to_string(scenes_dir().join("default.toml")).expect("scene");
+    // A fixed step: with an effect's energy channel gone the adaptive step control sees a
+    // different state norm, and would take other steps.
+    let text = text
+        .replace("duration = 2.0", &format!("duration = 0.3\n{extra}"))
+        .replace("method = \"dopri5\"", "method = \"rk4\"\ndt = 2e-4")
+        .replace("rtol = 1e-8\natol = 1e-10\n", "");
+    let text = format!("{text}\n[parameters]\n{parameters}\n");
+    let mut sc =
+        driver::parse(&text, &format!("{name}.toml")).unwrap_or_else(|e| panic!("{}", e.render()));
+    sc.output.dir = dir.join(name);
+    sc.output.plots = false;
+    let r =
+        driver::run_scene(&sc, &RunOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let csv = read_csv(&r.dir.join("timeseries.csv"));
+    (csv.col("v_tip"), csv.col("w_tip"))
+}
+
+/// The whole run, not only the right-hand side: an effect off and its parameters zeroed
+/// give the same trajectories.
+#[test]
+fn a_run_with_an_effect_off_equals_the_run_with_its_parameters_zeroed() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let cases: &[(&str, &str)] = &[
+        ("gravity", "g = 0"),
+        ("payload_inertia", "I1C = 0\nI2C = 0\nI3C = 0"),
+        ("base_damping", "mu_theta = 0\nmu_d = 0"),
+        ("internal_damping", "kappa = 0"),
+    ];
+    let full = default_tips("", "", "full", tmp.path());
+    for (effect, zero) in cases {
+        let off = default_tips(
+            &format!("effects_off = [\"{effect}\"]"),
+            "",
+            &format!("off_{effect}"),
+            tmp.path(),
+        );
+        let zeroed = default_tips("", zero, &format!("zero_{effect}"), tmp.path());
+        let rel = |a: &[f64], b: &[f64]| {
+            assert_eq!(a.len(), b.len(), "{effect}: same samples");
+            let scale = a.iter().fold(0.0_f64, |m, x| m.max(x.abs())).max(1e-300);
+            a.iter()
+                .zip(b)
+                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
+                / scale
+        };
+        let d = rel(&off.0, &zeroed.0).max(rel(&off.1, &zeroed.1));
+        let size = rel(&full.0, &off.0).max(rel(&full.1, &off.1));
+        println!(
+            "{effect}: off vs zeroed {d:.2e}; the effect itself changes the tips by {size:.2e}"
+        );
+        assert!(d <= 1e-12, "{effect}: {d:e}");
+        assert!(size > 1e-9, "{effect} must matter in this scene");
     }
 }
 

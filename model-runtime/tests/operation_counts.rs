@@ -72,7 +72,10 @@ fn pendulum_counts_equal_a_hand_count() {
         divs: 0,
         calls: 1,
     };
-    assert_eq!(p.mass_operations(), mass_term + mass_term + mass_term);
+    assert_eq!(
+        p.mass_operations(u64::MAX),
+        mass_term + mass_term + mass_term
+    );
 }
 
 /// Groups of the arm with mode loops, at N = 4 modes per field, by hand from its reduced
@@ -133,6 +136,6 @@ fn arm_groups_with_mode_loops_equal_a_hand_count() {
         masks.len(),
         sum.total(),
         group(0).total(),
-        arm.mass_operations().total()
+        arm.mass_operations(u64::MAX).total()
     );
 }

@@ -164,7 +164,7 @@ fn rhs(
     mff: &mut [[f64; D]; D],
     a: &mut [f64; D],
 ) -> bool {
-    if model.mass(&c.q, m.as_flattened_mut()).is_err()
+    if model.mass(&c.q, c.mask, m.as_flattened_mut()).is_err()
         || model
             .forces(0.0, &c.q, &c.u, inputs, &c.u, c.mask, f)
             .is_err()
@@ -208,7 +208,7 @@ fn bench(cr: &mut Criterion) {
             on.len(),
             c.free.len(),
             model.force_operations(c.mask).total(),
-            model.mass_operations().total()
+            model.mass_operations(c.mask).total()
         );
     }
     let mut g = cr.benchmark_group("effects_n4");

@@ -237,7 +237,7 @@ fn rhs<const D: usize>(
     m: &mut [[f64; D]; D],
     a: &mut [f64; D],
 ) -> bool {
-    model.mass(&s.q, m.as_flattened_mut()).is_ok()
+    model.mass(&s.q, s.effects, m.as_flattened_mut()).is_ok()
         && model
             .forces(0.0, &s.q, &s.u, &s.inputs, &s.frac, s.effects, a)
             .is_ok()
@@ -248,7 +248,9 @@ fn bench_model<const D: usize, const B: usize>(c: &mut Criterion, n: usize, mode
     let s = state::<D>(model);
     let mut m0 = [[0.0; D]; D];
     let mut f0 = [0.0; D];
-    model.mass(&s.q, m0.as_flattened_mut()).expect("mass");
+    model
+        .mass(&s.q, s.effects, m0.as_flattened_mut())
+        .expect("mass");
     model
         .forces(0.0, &s.q, &s.u, &s.inputs, &s.frac, s.effects, &mut f0)
         .expect("forces");
@@ -292,7 +294,7 @@ fn bench_model<const D: usize, const B: usize>(c: &mut Criterion, n: usize, mode
 
     let mut g = c.benchmark_group("arm");
     g.bench_function(BenchmarkId::new("mass", n), |b| {
-        b.iter(|| model.mass(black_box(&s.q), m.as_flattened_mut()))
+        b.iter(|| model.mass(black_box(&s.q), s.effects, m.as_flattened_mut()))
     });
     g.bench_function(BenchmarkId::new("forces", n), |b| {
         b.iter(|| {

@@ -135,9 +135,9 @@ impl InterpretedModel {
         }
     }
 
-    /// The mass matrix, row-major.
-    pub fn mass_matrix(&self, q: &[f64]) -> Vec<f64> {
-        interpret_mass(&self.lay, &self.params, &self.tables, &self.model, q)
+    /// The mass matrix, row-major, effects in `on`.
+    pub fn mass_matrix(&self, q: &[f64], on: u64) -> Vec<f64> {
+        interpret_mass(&self.lay, &self.params, &self.tables, &self.model, q, on)
     }
 }
 
@@ -150,8 +150,8 @@ impl Model for InterpretedModel {
         self.lay.mass_is_constant()
     }
 
-    fn mass(&self, q: &[f64], m: &mut [f64]) -> Result<(), ModelError> {
-        m.copy_from_slice(&self.mass_matrix(q));
+    fn mass(&self, q: &[f64], effects: u64, m: &mut [f64]) -> Result<(), ModelError> {
+        m.copy_from_slice(&self.mass_matrix(q, effects));
         Ok(())
     }
 

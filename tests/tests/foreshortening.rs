@@ -176,7 +176,8 @@ fn the_foreshortening_adds_the_hand_derived_hub_inertia() {
     let hand = -simpson(l, |x| {
         (rho * (l * l - x * x) / 2.0 + mc * l) * (slope(off_v, x).powi(2) + slope(off_w, x).powi(2))
     });
-    let (mp, mf) = (paper.mass_matrix(&q), fore.mass_matrix(&q));
+    let all = desc.all_effects();
+    let (mp, mf) = (paper.mass_matrix(&q, all), fore.mass_matrix(&q, all));
     let engine = mf[th * n + th] - mp[th * n + th];
     println!("M_θθ gains {engine:.12e} (engine), {hand:.12e} (hand)");
     assert!(

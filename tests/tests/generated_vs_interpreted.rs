@@ -67,8 +67,8 @@ fn check<M: Model>(make: impl Fn(&[f64]) -> M, modes: usize, tables: impl Fn(&M)
             rng.0 & desc.all_effects()
         };
         let mut mg = vec![0.0; n * n];
-        m.mass(&q, &mut mg).expect("mass");
-        let mi = interpret_mass(&lay, &p, &tb, &dv.model, &q);
+        m.mass(&q, on, &mut mg).expect("mass");
+        let mi = interpret_mass(&lay, &p, &tb, &dv.model, &q, on);
         let mut fg = vec![0.0; n];
         m.forces(0.3, &q, &u, &inputs, &frac, on, &mut fg)
             .expect("forces");

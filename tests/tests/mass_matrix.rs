@@ -17,7 +17,7 @@ fn check<M: Model>(m: &M) {
     for _ in 0..50 {
         let q: Vec<f64> = (0..n).map(|_| 0.1 * rnd()).collect();
         let mut mm = vec![0.0; n * n];
-        m.mass(&q, &mut mm).expect("mass");
+        m.mass(&q, u64::MAX, &mut mm).expect("mass");
         let a = DMatrix::from_row_slice(n, n, &mm);
         let scale = a.amax();
         let asym = (&a - a.transpose()).amax() / scale;
@@ -45,10 +45,10 @@ fn mass_matrix_depends_on_the_deflection_as_derived() {
     let m = Arm4::new(&p, Basis::Eigenfunctions).expect("builds");
     let n = m.dim();
     let (mut m0, mut m1) = (vec![0.0; n * n], vec![0.0; n * n]);
-    m.mass(&vec![0.0; n], &mut m0).expect("mass");
+    m.mass(&vec![0.0; n], u64::MAX, &mut m0).expect("mass");
     let mut q = vec![0.0; n];
     q[2] = 0.01; // first v mode
-    m.mass(&q, &mut m1).expect("mass");
+    m.mass(&q, u64::MAX, &mut m1).expect("mass");
     assert!(
         m1[0] > m0[0],
         "deflecting the link raises the hub's inertia"

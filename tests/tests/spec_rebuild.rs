@@ -105,7 +105,7 @@ impl Interpreted {
         let (q, u) = (&s[..n], &s[n..2 * n]);
         let inputs = [0.4, -0.7];
         let on = (1u64 << self.lay.effects.len()) - 1;
-        let m = interpret_mass(&self.lay, &self.p, &self.tb, &self.dv.model, q);
+        let m = interpret_mass(&self.lay, &self.p, &self.tb, &self.dv.model, q, on);
         let f = interpret_forces(
             &self.lay,
             &self.p,

@@ -62,7 +62,7 @@ fn strong_form_boundary_terms_cancel() {
         let n = lay.dim;
         let q: Vec<f64> = (0..n).map(|i| 0.01 * ((i * 7 % 5) as f64 - 2.0)).collect();
         let u: Vec<f64> = (0..n).map(|i| 0.3 * ((i * 3 % 4) as f64 - 1.5)).collect();
-        let m = interpret_mass(&lay, &p, &tb, &dv.model, &q);
+        let m = interpret_mass(&lay, &p, &tb, &dv.model, &q, d.all_effects());
         let f = interpret_forces(
             &lay,
             &p,

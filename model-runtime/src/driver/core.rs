@@ -112,7 +112,9 @@ impl<'a> Core<'a> {
             return Ok(());
         }
         self.m_valid = false;
-        self.model.mass(&self.q, &mut self.m).map_err(model_error)?;
+        self.model
+            .mass(&self.q, self.plan.effects, &mut self.m)
+            .map_err(model_error)?;
         self.m_q.copy_from_slice(&self.q);
         self.m_valid = true;
         Ok(())

@@ -80,11 +80,12 @@ pub struct EffectStudy {
     pub all_ns: f64,
     pub scene_ns: f64,
     /// Operations of one `forces` call with no effect, all and the scene's effects on,
-    /// and of one `mass` call (not switched by effects).
+    /// and of one `mass` call with all and with the scene's effects on.
     pub baseline_ops: u64,
     pub all_ops: u64,
     pub scene_ops: u64,
     pub mass_ops: u64,
+    pub scene_mass_ops: u64,
     /// The tip fields of the scene's run and their max |tip|.
     pub full_peaks: Vec<(String, f64)>,
     pub rows: Vec<EffectRow>,
@@ -177,7 +178,8 @@ pub fn study_effects(scene: &Scene, options: &RunOptions) -> Result<EffectStudy,
         baseline_ops: ops(0),
         all_ops: ops(all),
         scene_ops: ops(scene_mask),
-        mass_ops: model.mass_operations().total(),
+        mass_ops: model.mass_operations(all).total(),
+        scene_mass_ops: model.mass_operations(scene_mask).total(),
         full_peaks,
         rows,
         dir: full.dir,
@@ -297,8 +299,15 @@ pub fn render_markdown(s: &EffectStudy) -> String {
         out,
         "One `forces` call: {} operations ({:.0} ns) with no effect on (always-on terms), \
          {} ({:.0} ns) with all on, {} ({:.0} ns) with the scene's effects on; one `mass` \
-         call: {} operations, whatever the effects.",
-        s.baseline_ops, s.baseline_ns, s.all_ops, s.all_ns, s.scene_ops, s.scene_ns, s.mass_ops
+         call: {} operations with all on, {} with the scene's effects on.",
+        s.baseline_ops,
+        s.baseline_ns,
+        s.all_ops,
+        s.all_ns,
+        s.scene_ops,
+        s.scene_ns,
+        s.mass_ops,
+        s.scene_mass_ops
     );
     let peaks: Vec<String> = s
         .full_peaks

@@ -166,6 +166,16 @@ pub struct Summary {
     /// Coordinates removed because an effect that carries them is off.
     pub removed: Vec<String>,
     pub damping: DampingSummary,
+    /// Relative error of the sum-of-exponentials kernel against t^(−α)/Γ(1−α) over
+    /// [δ, T], from its construction; 0 for full memory and Kelvin–Voigt, null when the
+    /// internal damping is off. The history part of D^α q is in error by at most this
+    /// times ∫ k(t−s)|q'(s)| ds (docs/fractional-damping.md).
+    pub fractional_kernel_error: Option<f64>,
+    /// Time-step error indicator of D^α q: max over accepted steps of the defect between
+    /// D^α with the new point and with the history's quadratic extrapolation, relative to
+    /// max |D^α q| (an upper estimate, ~h^(3−α)); 0 for Kelvin–Voigt (D¹q = q̇ exactly),
+    /// null when off.
+    pub fractional_step_error: Option<f64>,
     /// Problems writing the plots (the run itself is unaffected).
     pub warnings: Vec<String>,
     /// The resolved scene, every default filled in (solver settings included).
@@ -180,6 +190,12 @@ pub struct DampingSummary {
     pub method: Option<String>,
     /// Max relative error of the history kernel (0 when exact).
     pub kernel_error_bound: f64,
+    /// Number K of exponentials of the history kernel (SOE only).
+    pub kernel_terms: Option<usize>,
+    /// [δ, T]: the arguments over which the kernel error holds (SOE only).
+    pub kernel_range: Option<[f64; 2]>,
+    /// The step-error indicator in the units of D^α q (fractional only).
+    pub step_error_abs: Option<f64>,
 }
 
 /// What a finished run leaves besides its files.
@@ -248,7 +264,7 @@ pub fn run_model(
         }
         _ => None,
     };
-    let damping = DampingSummary {
+    let mut damping = DampingSummary {
         law: match plan.damping {
             DampingLaw::Off => "off",
             DampingLaw::KelvinVoigt => "kelvin-voigt",
@@ -265,7 +281,18 @@ pub fn run_model(
             _ => None,
         },
         kernel_error_bound: operator.as_ref().map_or(0.0, |o| o.kernel_error_bound()),
+        kernel_terms: None,
+        kernel_range: None,
+        step_error_abs: None,
     };
+    if let Some(k) = operator
+        .as_ref()
+        .and_then(|o| o.operator())
+        .and_then(|o| o.history_kernel())
+    {
+        damping.kernel_terms = Some(k.len());
+        damping.kernel_range = Some([k.min_arg(), k.max_arg()]);
+    }
 
     let run_dir = RunDir::create(&scene.output.dir)?;
     let csv = run_dir.timeseries(&header(&plan))?;
@@ -292,6 +319,7 @@ pub fn run_model(
         });
     let integration_wall_s = t_int.elapsed().as_secs_f64();
     let pending = sys.take_pending();
+    let step_error = sys.step_error.take();
     if let Some(p) = &mut sys.progress {
         p.finish();
     }
@@ -334,6 +362,17 @@ pub fn run_model(
             }
         }
     }
+    let fractional_errors = match plan.damping {
+        DampingLaw::Off => None,
+        DampingLaw::KelvinVoigt => Some((0.0, 0.0)),
+        DampingLaw::Fractional { .. } => {
+            damping.step_error_abs = step_error.as_ref().map(|m| m.absolute());
+            Some((
+                damping.kernel_error_bound,
+                step_error.as_ref().map_or(0.0, |m| m.relative()),
+            ))
+        }
+    };
     let summary = summarize(
         scene,
         &plan,
@@ -341,6 +380,7 @@ pub fn run_model(
         &stats,
         failure,
         damping,
+        fractional_errors,
         warnings,
         options,
         start,
@@ -370,6 +410,7 @@ fn summarize(
     stats: &Stats,
     failure: Option<Failure>,
     damping: DampingSummary,
+    fractional_errors: Option<(f64, f64)>,
     warnings: Vec<String>,
     options: &RunOptions,
     start: Instant,
@@ -466,6 +507,8 @@ fn summarize(
             .map(|h| plan.names[h.index].clone())
             .collect(),
         damping,
+        fractional_kernel_error: fractional_errors.map(|e| e.0),
+        fractional_step_error: fractional_errors.map(|e| e.1),
         warnings,
         resolved_scene: scene.clone(),
     }

@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use nalgebra::DMatrix;
 
-use crate::fractional::DampingDerivative;
+use crate::fractional::{DampingDerivative, StepErrorMonitor};
 use crate::integrate::{SecondOrderSystem, SystemError};
 use crate::model::Model;
 use crate::output::Progress;
@@ -95,6 +95,8 @@ pub(crate) struct ReducedSystem<'a> {
     nf: usize,
     nc: usize,
     operator: Option<DampingDerivative>,
+    /// The time-step error indicator of D^α (fractional laws only).
+    pub step_error: Option<StepErrorMonitor>,
     has_drive_channel: bool,
     xm: Vec<f64>,
     dm: Vec<f64>,
@@ -121,6 +123,10 @@ impl<'a> ReducedSystem<'a> {
             core: Core::new(model, plan),
             nf: plan.n_free(),
             nc: plan.channels.len(),
+            step_error: operator
+                .as_ref()
+                .and_then(|op| op.operator())
+                .map(|op| StepErrorMonitor::new(op.dim(), 0.0)),
             operator,
             has_drive_channel: plan
                 .channels
@@ -312,8 +318,12 @@ impl SecondOrderSystem for ReducedSystem<'_> {
         let Some(op) = &mut self.operator else {
             return;
         };
-        let result = op
-            .accept(t, &self.xm)
+        let monitored = match (op.operator(), &mut self.step_error) {
+            (Some(frac), Some(mon)) => mon.observe(frac, t, &self.xm),
+            _ => Ok(()),
+        };
+        let result = monitored
+            .and_then(|()| op.accept(t, &self.xm))
             .and_then(|()| op.evaluate(t, &self.xm, &[], &mut self.dm));
         match result {
             Ok(()) => {

@@ -23,6 +23,7 @@ mod kernel;
 mod oscillator;
 mod soe;
 mod soe_operator;
+mod step_error;
 #[cfg(test)]
 mod tests;
 
@@ -30,6 +31,7 @@ pub use full_memory::FullMemoryCaputo;
 pub use oscillator::fractional_oscillator_damping_ratio;
 pub use soe::SoeKernel;
 pub use soe_operator::SoeCaputo;
+pub use step_error::StepErrorMonitor;
 
 use kernel::{quadratic_coefficients, PowerKernel};
 
@@ -116,6 +118,11 @@ pub trait FractionalOperator {
     /// Max relative error of the kernel used on the history (0 when exact). The operator's
     /// error from it is at most this times ∫ k(t−s)|x'(s)| ds over the history.
     fn kernel_error_bound(&self) -> f64;
+    /// The sum-of-exponentials kernel on the history, if the operator uses one (its K,
+    /// [δ, T] and achieved error go into the run summary).
+    fn history_kernel(&self) -> Option<&SoeKernel> {
+        None
+    }
 }
 
 /// Which discretisation of D^α to build.
@@ -277,6 +284,14 @@ impl DampingDerivative {
         match self {
             Self::KelvinVoigt { .. } => 0.0,
             Self::Fractional(op) => op.kernel_error_bound(),
+        }
+    }
+
+    /// The operator with memory (None for Kelvin–Voigt).
+    pub fn operator(&self) -> Option<&(dyn FractionalOperator + Send + Sync)> {
+        match self {
+            Self::KelvinVoigt { .. } => None,
+            Self::Fractional(op) => Some(op.as_ref()),
         }
     }
 }

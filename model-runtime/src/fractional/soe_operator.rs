@@ -253,4 +253,8 @@ impl FractionalOperator for SoeCaputo {
     fn kernel_error_bound(&self) -> f64 {
         self.soe.achieved_error()
     }
+
+    fn history_kernel(&self) -> Option<&SoeKernel> {
+        Some(&self.soe)
+    }
 }

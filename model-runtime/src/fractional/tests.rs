@@ -918,3 +918,73 @@ fn explicit_rk4_with_stage_values_is_robust_under_heavy_damping() {
         assert!((stage - fine).abs() < 0.05 * fine, "{stage} vs {fine}");
     }
 }
+
+/// (indicator, true max error) over the accepted points of a uniform grid on [0, 1].
+fn step_error_indicator_vs_truth(
+    alpha: f64,
+    n: usize,
+    full: bool,
+    signal: (fn(f64) -> f64, fn(f64, f64) -> f64),
+) -> (f64, f64) {
+    let (x_of, caputo_of) = signal;
+    let grid = uniform(1.0, n);
+    let mut op: Box<dyn FractionalOperator> = if full {
+        Box::new(FullMemoryCaputo::new(alpha, 1).unwrap())
+    } else {
+        Box::new(soe(alpha, 1, min_step(&grid), 1.0, 1e-12))
+    };
+    op.reset(0.0, &[x_of(0.0)]).unwrap();
+    let mut monitor = StepErrorMonitor::new(1, 0.0);
+    let mut truth: f64 = 0.0;
+    let mut out = [0.0];
+    for &t in &grid[1..] {
+        let x = [x_of(t)];
+        monitor.observe(op.as_ref(), t, &x).unwrap();
+        op.evaluate(t, &x, &mut out).unwrap();
+        truth = truth.max((out[0] - caputo_of(alpha, t)).abs());
+        op.accept(t, &x).unwrap();
+    }
+    (monitor.absolute(), truth)
+}
+
+fn cubic(t: f64) -> f64 {
+    t * t * t
+}
+
+fn cubic_caputo(alpha: f64, t: f64) -> f64 {
+    6.0 / libm::tgamma(4.0 - alpha) * t.powf(3.0 - alpha)
+}
+
+#[test]
+fn step_error_indicator_bounds_the_true_error_and_has_its_order() {
+    let signals: [(&str, (fn(f64) -> f64, fn(f64, f64) -> f64)); 2] = [
+        ("t³", (cubic, cubic_caputo)),
+        ("quintic", (smooth_signal, smooth_signal_caputo)),
+    ];
+    for (name, signal) in signals {
+        for alpha in [0.3, 0.5, 0.8] {
+            let mut prev: Option<(f64, f64)> = None;
+            for n in [40, 80, 160, 320] {
+                let (ind, truth) = step_error_indicator_vs_truth(alpha, n, false, signal);
+                let (ind_full, _) = step_error_indicator_vs_truth(alpha, n, true, signal);
+                let ratio = ind / truth;
+                let orders = prev.map(|(pi, pt)| (order(pi, ind), order(pt, truth)));
+                println!(
+                "{name}, α = {alpha}, N = {n}: estimate {ind:.3e}, true error {truth:.3e}, ratio {ratio:.2}, orders (estimate, true) {orders:.2?}"
+            );
+                assert!(
+                    (ind - ind_full).abs() <= 1e-9 * ind,
+                    "SOE and full memory agree"
+                );
+                assert!(
+                    (0.9..3.0).contains(&ratio),
+                    "an estimate within a small factor, from above"
+                );
+                if let Some((oi, _)) = orders {
+                    assert!((oi - (3.0 - alpha)).abs() < 0.25, "estimate order {oi}");
+                }
+                prev = Some((ind, truth));
+            }
+        }
+    }
+}

@@ -171,10 +171,10 @@ pub struct Summary {
     /// internal damping is off. The history part of D^α q is in error by at most this
     /// times ∫ k(t−s)|q'(s)| ds (docs/fractional-damping.md).
     pub fractional_kernel_error: Option<f64>,
-    /// Time-step error indicator of D^α q: max over accepted steps of the defect between
-    /// D^α with the new point and with the history's quadratic extrapolation, relative to
-    /// max |D^α q| (an upper estimate, ~h^(3−α)); 0 for Kelvin–Voigt (D¹q = q̇ exactly),
-    /// null when off.
+    /// Estimated time-step error of D^α q: max over accepted steps of the error that the
+    /// cubic term of q (its third divided difference, read off the operator) causes in
+    /// the piecewise-quadratic scheme, relative to max |D^α q|; O(h^(3−α)), 1–2× the true
+    /// error in the tests. 0 for Kelvin–Voigt (D¹q = q̇ exactly), null when off.
     pub fractional_step_error: Option<f64>,
     /// Problems writing the plots (the run itself is unaffected).
     pub warnings: Vec<String>,
@@ -194,7 +194,7 @@ pub struct DampingSummary {
     pub kernel_terms: Option<usize>,
     /// [δ, T]: the arguments over which the kernel error holds (SOE only).
     pub kernel_range: Option<[f64; 2]>,
-    /// The step-error indicator in the units of D^α q (fractional only).
+    /// The step-error estimate in the units of D^α q (fractional only).
     pub step_error_abs: Option<f64>,
 }
 

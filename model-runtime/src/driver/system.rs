@@ -95,7 +95,7 @@ pub(crate) struct ReducedSystem<'a> {
     nf: usize,
     nc: usize,
     operator: Option<DampingDerivative>,
-    /// The time-step error indicator of D^α (fractional laws only).
+    /// The time-step error estimate of D^α (fractional laws only).
     pub step_error: Option<StepErrorMonitor>,
     has_drive_channel: bool,
     xm: Vec<f64>,

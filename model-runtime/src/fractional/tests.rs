@@ -919,12 +919,15 @@ fn explicit_rk4_with_stage_values_is_robust_under_heavy_damping() {
     }
 }
 
-/// (indicator, true max error) over the accepted points of a uniform grid on [0, 1].
+/// A signal and its exact Caputo derivative (α, t) ↦ D^α x(t).
+type SignalWithCaputo = (fn(f64) -> f64, fn(f64, f64) -> f64);
+
+/// (estimate, true max error) over the accepted points of a uniform grid on [0, 1].
 fn step_error_indicator_vs_truth(
     alpha: f64,
     n: usize,
     full: bool,
-    signal: (fn(f64) -> f64, fn(f64, f64) -> f64),
+    signal: SignalWithCaputo,
 ) -> (f64, f64) {
     let (x_of, caputo_of) = signal;
     let grid = uniform(1.0, n);
@@ -957,7 +960,7 @@ fn cubic_caputo(alpha: f64, t: f64) -> f64 {
 
 #[test]
 fn step_error_indicator_bounds_the_true_error_and_has_its_order() {
-    let signals: [(&str, (fn(f64) -> f64, fn(f64, f64) -> f64)); 2] = [
+    let signals: [(&str, SignalWithCaputo); 2] = [
         ("t³", (cubic, cubic_caputo)),
         ("quintic", (smooth_signal, smooth_signal_caputo)),
     ];

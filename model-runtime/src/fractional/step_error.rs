@@ -4,7 +4,9 @@
 //! The L2 scheme replaces x by piecewise quadratics; what it misses is the cubic term.
 //! With e = x − p (zero at every node) and integration by parts on each piece,
 //!
-//!     error(t) = ∫ k(t−s) e'(s) ds = −α/Γ(1−α) Σ_pieces ∫ e(s) (t−s)^(−α−1) ds.
+//! ```text
+//! error(t) = ∫ k(t−s) e'(s) ds = −α/Γ(1−α) Σ_pieces ∫ e(s) (t−s)^(−α−1) ds.
+//! ```
 //!
 //! On the last stretch [t_{n−1}, t] (quadratic through t_{n−1}, t_n, t),
 //! e ≈ c (s−t_{n−1})(s−t_n)(s−t) with c = x'''/6, which gives c α/Γ(1−α) P(τa, τb),

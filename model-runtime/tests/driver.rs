@@ -629,15 +629,23 @@ fn cli_lists_scenes_prints_modes_and_writes_a_b() {
     let out = Command::new(exe).arg("scenes").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for name in [
-        "default",
-        "spinup",
-        "spinup_4",
-        "planar",
-        "vertical_move",
-        "pick_and_place",
-    ] {
-        assert!(text.contains(name), "{name} missing from:\n{text}");
+    // Every file in scenes/ is an embedded example.
+    let mut names: Vec<String> = std::fs::read_dir(scenes_dir())
+        .unwrap()
+        .filter_map(|e| {
+            let p = e.unwrap().path();
+            (p.extension()? == "toml")
+                .then(|| p.file_stem().unwrap().to_string_lossy().into_owned())
+        })
+        .collect();
+    names.sort();
+    assert!(names.len() >= 7, "{names:?}");
+    for name in &names {
+        assert!(
+            text.lines()
+                .any(|l| l.split_whitespace().next() == Some(name.as_str())),
+            "{name} missing from:\n{text}"
+        );
     }
     let spin = scenes_dir().join("spinup.toml");
     let out = Command::new(exe)

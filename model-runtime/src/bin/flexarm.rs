@@ -26,6 +26,10 @@ const EXAMPLES: &[(&str, &str)] = &[
         "pick_and_place",
         include_str!("../../../scenes/pick_and_place.toml"),
     ),
+    (
+        "viscoelastic",
+        include_str!("../../../scenes/viscoelastic.toml"),
+    ),
 ];
 
 const USAGE: &str = "\

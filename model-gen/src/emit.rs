@@ -819,7 +819,7 @@ pub fn emit(
         "/// The `{}` model, generated from its spec by model-gen.",
         model.name
     );
-    let _ = writeln!(s, "pub struct {name} {{ p: Vec<f64>, c: Vec<f64>, tb: Vec<Vec<f64>>, flat: Vec<f64>, m0: Vec<f64>, m0_groups: Vec<(u64, Vec<f64>)>, desc: {rt}::model::ModelDescription }}");
+    let _ = writeln!(s, "pub struct {name} {{ p: Vec<f64>, c: Vec<f64>, tb: Vec<Vec<f64>>, flat: Vec<f64>, m0: Vec<f64>, m_base: Vec<f64>, m_switched: Vec<(u64, Vec<(usize, f64)>)>, desc: {rt}::model::ModelDescription }}");
     // Description.
     let mut coords = String::new();
     for (c, o) in &lay.coords {
@@ -899,9 +899,9 @@ pub fn emit(
         .join(", ");
     // The constant part of M is formed once, at construction; only the terms that depend
     // on the coordinates are evaluated per call.
-    // Both parts are switched by the effects like the forces: the constant part keeps one
-    // matrix per effect group (summed in group order, so a group switched off gives the
-    // same bits as its parameters set to zero), the rest sits behind mask tests.
+    // Both parts are switched by the effects like the forces: the constant part is formed
+    // per effect group at construction (summed in group order, so a group switched off
+    // gives the same bits as its parameters set to zero), the rest sits behind mask tests.
     let mut mass_body = String::new();
     let mut mass_const = String::new();
     let mut const_mask = 0u64;
@@ -994,10 +994,21 @@ impl {name} {{
         }}
         let c = vec![{coefs}];
         let flat: Vec<f64> = tb.iter().flatten().copied().collect();
-        let m0_groups = Self::constant_mass(&c, &flat)?;
-        let mut m0 = vec![0.0_f64; {dim2}];
-        Self::add_groups(&m0_groups, u64::MAX, &mut m0);
-        Ok(Self {{ p: p.to_vec(), c, tb, flat, m0, m0_groups, desc }})
+        // The always-on group dense, the switched ones as their non-zero entries: an
+        // effect off costs a copy and the other groups' entries, not a dense sum.
+        let mut m_base = vec![0.0_f64; {dim2}];
+        let mut m_switched = Vec::new();
+        for (mask, g) in Self::constant_mass(&c, &flat)? {{
+            if mask == 0 {{
+                m_base = g;
+            }} else {{
+                let entries: Vec<(usize, f64)> = g.iter().copied().enumerate().filter(|e| e.1 != 0.0).collect();
+                m_switched.push((mask, entries));
+            }}
+        }}
+        let mut m0 = m_base.clone();
+        Self::add_switched(&m_switched, u64::MAX, &mut m0);
+        Ok(Self {{ p: p.to_vec(), c, tb, flat, m0, m_base, m_switched, desc }})
     }}
 
     /// The part of M that does not depend on the coordinates, one matrix per effect
@@ -1010,12 +1021,13 @@ impl {name} {{
         Ok(groups)
     }}
 
-    /// Add the constant groups whose effects are all on, in group order.
-    fn add_groups(groups: &[(u64, Vec<f64>)], on: u64, m: &mut [f64]) {{
-        for (mask, g) in groups {{
+    /// Add the switched constant groups whose effects are all on, in group order (the
+    /// same order for every mask, so an effect off gives the bits of its parameters at 0).
+    fn add_switched(groups: &[(u64, Vec<(usize, f64)>)], on: u64, m: &mut [f64]) {{
+        for (mask, entries) in groups {{
             if on & mask == *mask {{
-                for (a, b) in m.iter_mut().zip(g) {{
-                    *a += *b;
+                for &(i, v) in entries {{
+                    m[i] += v;
                 }}
             }}
         }}
@@ -1306,8 +1318,8 @@ impl {rt}::model::Model for {name} {{
         if on & {const_mask:#x} == {const_mask:#x} {{
             m.copy_from_slice(&self.m0);
         }} else {{
-            m.fill(0.0);
-            Self::add_groups(&self.m0_groups, on, m);
+            m.copy_from_slice(&self.m_base);
+            Self::add_switched(&self.m_switched, on, m);
         }}
         {mass_body}
         Ok(())

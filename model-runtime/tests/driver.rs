@@ -723,3 +723,72 @@ fn every_example_scene_validates() {
     }
     assert_eq!(RunStatus::Completed, RunStatus::Completed);
 }
+
+/// `w = "static"`: the driver starts the arm at the deflection that balances the loads.
+/// Truth: the Euler–Bernoulli cantilever under its weight and a tip weight,
+/// δ = ρgL⁴/(8EI) + m_C g L³/(3EI), exact for polynomial modes (the deflection is a
+/// quartic); and a held arm started there stays at rest.
+#[test]
+fn static_initial_position_is_the_cantilever_sag_and_stays_at_rest() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = r#"
+model = "flexible_arm"
+modes = { v = 4, w = 4 }
+duration = 0.5
+effects_off = ["internal_damping"]
+[initial]
+w = "static"
+[prescribed]
+theta = "fixed"
+d = "fixed"
+[solver]
+method = "dopri5"
+rtol = 1e-10
+atol = 1e-14
+[output]
+every = 0.01
+plots = false
+"#;
+    let scene = scene_text(text, "static_sag", tmp.path());
+    let options = RunOptions {
+        basis: Basis::Polynomials,
+        ..RunOptions::default()
+    };
+    let r = driver::run_scene(&scene, &options).unwrap();
+    let p = &r.summary.resolved_scene.parameters;
+    let val = |n: &str| p.iter().find(|x| x.name == n).unwrap().value;
+    let (ei, l, g) = (val("E") * val("Iy"), val("L"), val("g"));
+    let exact = -(val("rho") * g * l.powi(4) / (8.0 * ei) + val("mC") * g * l.powi(3) / (3.0 * ei));
+    let w = Csv::read(&r.dir.join("timeseries.csv")).col("w_tip");
+    let drift = w.iter().fold(0.0_f64, |m, x| m.max((x - w[0]).abs()));
+    println!(
+        "static sag {:.12e} m (cantilever {exact:.12e} m), drift at rest {drift:.2e} m",
+        w[0]
+    );
+    assert!((w[0] - exact).abs() <= 1e-10 * exact.abs());
+    assert!(drift <= 1e-9 * exact.abs());
+
+    // A prescribed coordinate cannot be solved for; one an effect removes stays at 0.
+    let held = text.replace("w = \"static\"", "w = \"static\"\nd = \"static\"");
+    let s = scene_text(&held, "static_held", tmp.path());
+    match driver::run_scene(&s, &options) {
+        Err(DriverError::Setup { message }) => {
+            assert!(message.contains("cannot start \"static\""), "{message}")
+        }
+        other => panic!("expected a setup error, got {other:?}"),
+    }
+    let off = text.replace(
+        "effects_off = [\"internal_damping\"]",
+        "effects_off = [\"vertical\"]",
+    );
+    let r = driver::run_scene(&scene_text(&off, "static_off", tmp.path()), &options).unwrap();
+    assert!(!r.summary.unknowns.iter().any(|u| u.starts_with('w')));
+    // Only "static" is a valid word.
+    let bad = text.replace("w = \"static\"", "w = \"rest\"");
+    let e = driver::parse(&bad, "bad.toml").unwrap_err().render();
+    println!("{e}");
+    assert!(
+        e.contains("bad.toml:7:5") && e.contains("\"static\""),
+        "{e}"
+    );
+}

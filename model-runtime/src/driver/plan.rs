@@ -250,6 +250,42 @@ pub fn plan(
         })
         .collect();
 
+    // Static initial positions: what balances the loads at t = 0, everything at rest.
+    // A coordinate an effect removes stays at 0; a prescribed one follows its motion.
+    let mut statics: Vec<usize> = desc
+        .coordinates
+        .iter()
+        .filter(|c| {
+            scene
+                .initial_of(c.name)
+                .is_some_and(|ic| ic.position_static)
+        })
+        .flat_map(|c| c.offset..c.offset + c.count)
+        .collect();
+    if let Some(h) = held
+        .iter()
+        .find(|h| h.prescribed && statics.contains(&h.index))
+    {
+        return Err(setup(format!(
+            "`{}` cannot start \"static\": it is prescribed, so its motion sets its position",
+            names[h.index]
+        )));
+    }
+    statics.retain(|j| free.contains(j));
+    if !statics.is_empty() {
+        let at_t0: Vec<f64> = inputs.iter().map(|p| p.value(0.0)).collect();
+        static_position(model, &statics, &at_t0, effects, &mut q0).map_err(|e| {
+            setup(format!(
+                "the \"static\" initial position of {}: {e}",
+                statics
+                    .iter()
+                    .map(|&j| names[j].as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })?;
+    }
+
     // Damping law.
     let parameters = model.parameters();
     let fractional_on = compiled
@@ -326,6 +362,85 @@ pub fn plan(
         method,
         options,
     })
+}
+
+/// Newton on the equations of the coordinates `unknown` for the positions where their
+/// generalized forces vanish with every rate, D^α q and acceleration at 0 (the other
+/// coordinates at their values in `q`): a deflection at rest under the loads at t = 0,
+/// gravity's sag for instance. Uses the model's analytic ∂f/∂q, or central differences
+/// if it has none.
+fn static_position(
+    model: &dyn Model,
+    unknown: &[usize],
+    inputs: &[f64],
+    effects: u64,
+    q: &mut [f64],
+) -> Result<(), String> {
+    const MAX_ITERATIONS: usize = 50;
+    let n = q.len();
+    let k = unknown.len();
+    let zero = vec![0.0; n];
+    let residual = |q: &[f64]| -> Result<Vec<f64>, String> {
+        let mut f = vec![0.0; n];
+        model
+            .forces(0.0, q, &zero, inputs, &zero, effects, &mut f)
+            .map_err(|e| e.to_string())?;
+        Ok(unknown.iter().map(|&j| f[j]).collect())
+    };
+    let jacobian = |q: &[f64]| -> Result<nalgebra::DMatrix<f64>, String> {
+        let (mut dq, mut du, mut dfr) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+        match model.force_jacobians(
+            0.0, q, &zero, inputs, &zero, effects, &mut dq, &mut du, &mut dfr,
+        ) {
+            Some(r) => r.map_err(|e| e.to_string())?,
+            None => {
+                for &c in unknown {
+                    let h = 1e-7 * q[c].abs().max(1e-3);
+                    let (mut qp, mut qm) = (q.to_vec(), q.to_vec());
+                    qp[c] += h;
+                    qm[c] -= h;
+                    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+                    model
+                        .forces(0.0, &qp, &zero, inputs, &zero, effects, &mut fp)
+                        .map_err(|e| e.to_string())?;
+                    model
+                        .forces(0.0, &qm, &zero, inputs, &zero, effects, &mut fm)
+                        .map_err(|e| e.to_string())?;
+                    for r in 0..n {
+                        dq[r * n + c] = (fp[r] - fm[r]) / (2.0 * h);
+                    }
+                }
+            }
+        }
+        Ok(nalgebra::DMatrix::from_fn(k, k, |r, c| {
+            dq[unknown[r] * n + unknown[c]]
+        }))
+    };
+    let mut last = f64::INFINITY;
+    for _ in 0..MAX_ITERATIONS {
+        let f = residual(q)?;
+        if f.iter().any(|x| !x.is_finite()) {
+            return Err("the forces are not finite at the Newton iterate".into());
+        }
+        let lu = jacobian(q)?.lu();
+        let step = lu
+            .solve(&nalgebra::DVector::from_vec(f))
+            .ok_or("the stiffness of these coordinates is singular (no unique rest position)")?;
+        let mut size: f64 = 0.0;
+        for (r, &j) in unknown.iter().enumerate() {
+            q[j] -= step[r];
+            size = size.max(step[r].abs());
+        }
+        let scale = unknown.iter().fold(1e-300_f64, |m, &j| m.max(q[j].abs()));
+        // Converged, or at the round-off floor (the step stopped shrinking).
+        if size <= 1e-13 * scale || (size >= last && size <= 1e-10 * scale) {
+            return Ok(());
+        }
+        last = size;
+    }
+    Err(format!(
+        "Newton did not converge in {MAX_ITERATIONS} iterations"
+    ))
 }
 
 /// The sum-of-exponentials history must cover every step down to its `min_step`

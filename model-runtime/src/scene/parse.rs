@@ -902,6 +902,7 @@ fn resolve_initial(
         CoordKind::Field => modes.get(&c.name).copied().unwrap_or(0),
     };
     let mut values: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let mut statics: Vec<String> = Vec::new();
     let mut ok = true;
     if let Some((key_span, v)) = root.get("initial") {
         let sec = cx.table("initial", key_span, v, "[initial]".to_string())?;
@@ -939,6 +940,30 @@ fn resolve_initial(
                 }
             }
             let key = format!("initial.{k}");
+            // `"static"`: the position that balances the loads at t = 0 (solved by the
+            // driver, which has the model).
+            if let DeValue::String(text) = val.get_ref() {
+                if !is_rate && text.as_ref() == "static" {
+                    statics.push(coord_name.to_string());
+                } else {
+                    cx.invalid(
+                        val.span(),
+                        format!(
+                            "`{key}` = \"{}\" is not a valid initial value",
+                            text.as_ref()
+                        ),
+                        if is_rate {
+                            "give a number, or an array of one number per mode".to_string()
+                        } else {
+                            "give a number, an array of one number per mode, or \"static\" \
+                             (the position that balances the loads at t = 0)"
+                                .to_string()
+                        },
+                    );
+                    ok = false;
+                }
+                continue;
+            }
             match coord.kind {
                 CoordKind::Ode => match cx.number(&key, val, Rule::Any) {
                     Some(x) => {
@@ -998,6 +1023,7 @@ fn resolve_initial(
                 InitialCondition {
                     name: c.name.clone(),
                     kind: c.kind,
+                    position_static: statics.contains(&c.name),
                     position: values
                         .get(&c.name)
                         .cloned()

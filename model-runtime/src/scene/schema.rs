@@ -57,6 +57,9 @@ pub struct ParameterValue {
 pub struct InitialCondition {
     pub name: String,
     pub kind: CoordKind,
+    /// `"static"` in the scene: the driver replaces `position` (zeros here) by the
+    /// position that balances the loads at t = 0, everything at rest.
+    pub position_static: bool,
     pub position: Vec<f64>,
     pub velocity: Vec<f64>,
 }

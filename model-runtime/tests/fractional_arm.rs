@@ -64,9 +64,10 @@ fn summary_json(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&text).expect("summary.json parses")
 }
 
-/// The planar arm swung by a smooth torque pulse and left to ring down.
-fn swing(alpha: f64, method: &str, name: &str, dir: &Path) -> Scene {
-    let text = format!(
+/// The planar arm swung by a smooth torque pulse and left to ring down, with the given
+/// `[damping]` and `[solver]` lines and output interval.
+fn swing_text(alpha: f64, damping: &str, solver: &str, every: f64) -> String {
+    format!(
         r#"
 model = "flexible_arm"
 modes = {{ v = 2, w = 2 }}
@@ -77,15 +78,23 @@ alpha = {alpha}
 [inputs]
 T = {{ kind = "table", points = [[0.0, 0.0], [0.1, 0.4], [0.2, 0.4], [0.3, 0.0]] }}
 [damping]
-method = "{method}"
+{damping}
 [solver]
-method = "dopri5"
-rtol = 1e-9
-atol = 1e-13
+{solver}
 [output]
-every = 0.002
+every = {every}
 plots = false
 "#
+    )
+}
+
+/// The swing under DOPRI5 at a tight tolerance.
+fn swing(alpha: f64, method: &str, name: &str, dir: &Path) -> Scene {
+    let text = swing_text(
+        alpha,
+        &format!("method = \"{method}\""),
+        "method = \"dopri5\"\nrtol = 1e-9\natol = 1e-13",
+        0.002,
     );
     scene_text(&text, name, dir)
 }
@@ -367,32 +376,18 @@ fn swing_rk4(alpha: f64, method: &str, tol: f64, dt: f64, name: &str, dir: &Path
     scene_text(&swing_rk4_text(alpha, method, tol, dt), name, dir)
 }
 
+/// The swing under RK4 at step `dt` (SOE at tolerance `tol`).
 fn swing_rk4_text(alpha: f64, method: &str, tol: f64, dt: f64) -> String {
-    let tol_line = if method == "soe" {
-        format!("tol = {tol:e}")
+    let damping = if method == "soe" {
+        format!("method = \"{method}\"\ntol = {tol:e}")
     } else {
-        String::new()
+        format!("method = \"{method}\"")
     };
-    format!(
-        r#"
-model = "flexible_arm"
-modes = {{ v = 2, w = 2 }}
-duration = 0.5
-effects_off = ["gravity", "vertical", "hub_translation"]
-[parameters]
-alpha = {alpha}
-[inputs]
-T = {{ kind = "table", points = [[0.0, 0.0], [0.1, 0.4], [0.2, 0.4], [0.3, 0.0]] }}
-[damping]
-method = "{method}"
-{tol_line}
-[solver]
-method = "rk4"
-dt = {dt:e}
-[output]
-every = 0.01
-plots = false
-"#
+    swing_text(
+        alpha,
+        &damping,
+        &format!("method = \"rk4\"\ndt = {dt:e}"),
+        0.01,
     )
 }
 

@@ -36,16 +36,7 @@ const STEPS: &[(&str, &[&str])] = &[
     ),
 ];
 
-/// xorshift64: a fixed generic state without an extra dependency.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
+use workspace_tests::Rng;
 
 /// Solves `A x = b` for the leading `n x n` block in place (A = L D Lᵀ, lower triangle
 /// read); false if a pivot is not positive.

@@ -11,16 +11,7 @@ use nalgebra::{SMatrix, SVector};
 use std::hint::black_box;
 use workspace_tests::models::*;
 
-/// xorshift64: a fixed random state without an extra dependency.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
+use workspace_tests::Rng;
 
 /// The arguments of one right-hand-side evaluation.
 struct State<const D: usize> {

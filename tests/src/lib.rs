@@ -6,6 +6,19 @@ pub mod models;
 pub mod rotating_reference;
 
 use model_gen::expr::{Atom, Expr};
+
+/// xorshift64: generic, reproducible states for tests and benches without an extra
+/// dependency; `uniform` is in [-1, 1).
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
 use model_gen::{report, resolve, Derivation};
 use std::path::PathBuf;
 

@@ -4,22 +4,8 @@
 
 use model_gen::emit::{interpret_forces, interpret_mass, layout, Variant};
 use model_runtime::model::{Basis, Model};
-use rand_like::Rng;
 use workspace_tests::models::*;
 use workspace_tests::*;
-
-/// A tiny deterministic generator (no extra dependency).
-mod rand_like {
-    pub struct Rng(pub u64);
-    impl Rng {
-        pub fn next(&mut self) -> f64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        }
-    }
-}
 
 fn rel_err(a: &[f64], b: &[f64]) -> f64 {
     let scale = a
@@ -47,9 +33,9 @@ fn check<M: Model>(make: impl Fn(&[f64]) -> M, modes: usize, tables: impl Fn(&M)
         let desc = make(&defaults_of(&make)).description().clone();
         let mut p = desc.defaults();
         for (k, x) in p.iter_mut().enumerate() {
-            let s = 1.0 + 0.5 * rng.next();
+            let s = 1.0 + 0.5 * rng.uniform();
             if desc.alpha_parameter == Some(k) {
-                *x = (0.5 + 0.25 * rng.next()).clamp(0.1, 1.0);
+                *x = (0.5 + 0.25 * rng.uniform()).clamp(0.1, 1.0);
             } else {
                 *x *= s;
             }
@@ -57,10 +43,10 @@ fn check<M: Model>(make: impl Fn(&[f64]) -> M, modes: usize, tables: impl Fn(&M)
         let m = make(&p);
         let tb = tables(&m);
         let n = m.dim();
-        let q: Vec<f64> = (0..n).map(|_| 0.05 * rng.next()).collect();
-        let u: Vec<f64> = (0..n).map(|_| 2.0 * rng.next()).collect();
-        let frac: Vec<f64> = (0..n).map(|_| rng.next()).collect();
-        let inputs = [rng.next(), rng.next()];
+        let q: Vec<f64> = (0..n).map(|_| 0.05 * rng.uniform()).collect();
+        let u: Vec<f64> = (0..n).map(|_| 2.0 * rng.uniform()).collect();
+        let frac: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();
+        let inputs = [rng.uniform(), rng.uniform()];
         let on = if case % 2 == 0 {
             desc.all_effects()
         } else {
@@ -124,9 +110,9 @@ fn analytic_jacobians_match_central_differences() {
     let m = Arm4::new(&d.defaults(), Basis::Eigenfunctions).expect("builds");
     let n = m.dim();
     let mut rng = Rng(7);
-    let q: Vec<f64> = (0..n).map(|_| 0.05 * rng.next()).collect();
-    let u: Vec<f64> = (0..n).map(|_| 2.0 * rng.next()).collect();
-    let frac: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+    let q: Vec<f64> = (0..n).map(|_| 0.05 * rng.uniform()).collect();
+    let u: Vec<f64> = (0..n).map(|_| 2.0 * rng.uniform()).collect();
+    let frac: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();
     let inputs = [0.3, -0.2];
     let on = d.all_effects();
     let (mut jq, mut ju, mut jf) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);

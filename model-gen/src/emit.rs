@@ -751,6 +751,55 @@ fn potential_code(
     Ok(Some(s))
 }
 
+/// Per effect bit, the coordinates every one of its terms involves (in its row, its
+/// factors or its acceleration column): the effect does nothing without them, so a scene
+/// that removes one of them while the effect is on asks for something that cannot hold.
+/// (Coordinates inside sin/cos arguments are not counted: the set may be smaller than
+/// the truth, never larger.)
+fn effect_needs(lay: &Layout) -> Vec<Vec<Sym>> {
+    let coord_at = |offset: usize| lay.coords.iter().find(|c| c.1 == offset).map(|c| c.0);
+    let involved = |t: &LaidTerm| -> std::collections::BTreeSet<Sym> {
+        let mut s = std::collections::BTreeSet::new();
+        match t.row {
+            Row::Coord(c) | Row::Field(c) => {
+                s.insert(c);
+            }
+        }
+        for f in &t.time {
+            match f {
+                TimeFactor::Mode { field, .. } | TimeFactor::Frac { field, .. } => {
+                    s.insert(*field);
+                }
+                TimeFactor::Coord { sym, .. } => {
+                    s.insert(*sym);
+                }
+                _ => {}
+            }
+        }
+        match t.accel {
+            Some(Column::Coord(o)) => s.extend(coord_at(o)),
+            Some(Column::Mode { field, .. }) => {
+                s.insert(lay.fields[field].0);
+            }
+            None => {}
+        }
+        s
+    };
+    (0..lay.effects.len())
+        .map(|b| {
+            let mut common: Option<std::collections::BTreeSet<Sym>> = None;
+            for t in lay.terms.iter().filter(|t| t.mask & (1 << b) != 0) {
+                let s = involved(t);
+                common = Some(match common {
+                    None => s,
+                    Some(c) => c.intersection(&s).copied().collect(),
+                });
+            }
+            common.map(|c| c.into_iter().collect()).unwrap_or_default()
+        })
+        .collect()
+}
+
 fn group_by_mask(lay: &Layout, mass: bool) -> BTreeMap<u64, Vec<usize>> {
     let mut g: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
     for (k, t) in lay.terms.iter().enumerate() {
@@ -874,14 +923,28 @@ pub fn emit(
         .map(|i| rust_str(model.name(*i)))
         .collect();
     let mut effects = String::new();
+    let needs = effect_needs(&lay);
     for e in &model.effects {
         let carries: Vec<String> = e.carries.iter().map(|c| rust_str(model.name(*c))).collect();
+        let needed: Vec<String> = lay
+            .effects
+            .iter()
+            .position(|x| *x == e.sym)
+            .map(|b| {
+                needs[b]
+                    .iter()
+                    .filter(|c| !e.carries.contains(c))
+                    .map(|c| rust_str(model.name(*c)))
+                    .collect()
+            })
+            .unwrap_or_default();
         let _ = write!(
             effects,
-            "{rt}::model::EffectDesc {{ name: {}, doc: {}, carries: vec![{}] }},",
+            "{rt}::model::EffectDesc {{ name: {}, doc: {}, carries: vec![{}], needs: vec![{}] }},",
             rust_str(model.name(e.sym)),
             rust_str(e.doc.as_deref().unwrap_or("")),
-            carries.join(", ")
+            carries.join(", "),
+            needed.join(", ")
         );
     }
     let opt = |o: Option<usize>| o.map(|k| format!("Some({k})")).unwrap_or("None".into());

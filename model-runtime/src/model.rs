@@ -38,6 +38,9 @@ pub struct EffectDesc {
     pub doc: &'static str,
     /// Coordinates that disappear when the effect is off.
     pub carries: Vec<&'static str>,
+    /// Coordinates (other than its own) that every one of the effect's terms involves:
+    /// removing one of them while the effect is on is a contradiction.
+    pub needs: Vec<&'static str>,
 }
 
 #[derive(Clone, Debug)]

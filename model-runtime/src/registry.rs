@@ -208,6 +208,15 @@ impl CompiledModel {
                 .collect(),
             inputs: desc.inputs.iter().map(|s| s.to_string()).collect(),
             effects: desc.effects.iter().map(|e| e.name.to_string()).collect(),
+            effect_links: desc
+                .effects
+                .iter()
+                .map(|e| scene::EffectLinks {
+                    effect: e.name.to_string(),
+                    carries: e.carries.iter().map(|c| c.to_string()).collect(),
+                    needs: e.needs.iter().map(|c| c.to_string()).collect(),
+                })
+                .collect(),
         }
     }
 }

@@ -779,7 +779,7 @@ plots = false
     }
     let off = text.replace(
         "effects_off = [\"internal_damping\"]",
-        "effects_off = [\"vertical\"]",
+        "effects_off = [\"vertical\", \"vw_coupling\"]",
     );
     let r = driver::run_scene(&scene_text(&off, "static_off", tmp.path()), &options).unwrap();
     assert!(!r.summary.unknowns.iter().any(|u| u.starts_with('w')));

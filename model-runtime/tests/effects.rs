@@ -364,12 +364,11 @@ fn effects_study_reports_what_each_effect_changes() {
         other => panic!("{name}: {other:?}"),
     };
     // The scene's own choice is respected: what it has off is not rerun.
-    for name in ["gravity", "vertical", "hub_translation"] {
+    for name in ["gravity", "vertical", "vw_coupling", "hub_translation"] {
         assert!(matches!(row(name).influence, Outcome::OffInScene), "{name}");
     }
     // No payload (I1C = I2C = I3C = 0) and no w: those terms are exactly zero.
     assert_eq!(measured("payload_inertia").max_difference, 0.0);
-    assert_eq!(measured("vw_coupling").max_difference, 0.0);
     // The spin-up's two findings, seen through the study.
     assert!(measured("stiffening").max_difference > 10.0);
     let c = measured("centrifugal");
@@ -408,4 +407,47 @@ fn effects_study_reports_what_each_effect_changes() {
     let table = render_markdown(&study);
     assert!(table.lines().filter(|l| l.starts_with("| ")).count() == study.rows.len() + 1);
     println!("{table}");
+}
+
+/// Combinations that cannot hold are scene errors at the effect's entry: an effect off
+/// removes what it carries, so that coordinate may not be prescribed, start away from 0,
+/// or be needed by an effect that stays on (every `vw_coupling` term involves w).
+#[test]
+fn contradictory_effect_choices_are_scene_errors_with_location() {
+    let head = "model = \"flexible_arm\"\nmodes = { v = 2, w = 2 }\nduration = 0.1\n";
+    let cases: &[(&str, &str, &str)] = &[
+        (
+            "effects_off = [\"gravity\", \"vertical\"]\n",
+            "c.toml:4:27",
+            "effect `vertical` is off, which removes `w`, but effect `vw_coupling` is on",
+        ),
+        (
+            "effects_off = [\"hub_translation\"]\n[prescribed]\nd = \"fixed\"\n",
+            "c.toml:4:16",
+            "`d` is prescribed",
+        ),
+        (
+            "effects_off = [\"vertical\", \"vw_coupling\"]\n[initial]\nw = [0.01, 0]\n",
+            "c.toml:4:16",
+            "`w` is given an initial value",
+        ),
+        (
+            "effects = [\"gravity\", \"vw_coupling\"]\n",
+            "c.toml:4:11",
+            "effect `vertical` is off, which removes `w`, but effect `vw_coupling` is on",
+        ),
+    ];
+    for (body, at, what) in cases {
+        let text = format!("{head}{body}");
+        let e = driver::parse(&text, "c.toml")
+            .map(|_| ())
+            .expect_err(body)
+            .render();
+        println!("{e}");
+        assert!(e.contains(at) && e.contains(what), "{body}:\n{e}");
+    }
+    // The consistent choices parse.
+    let ok =
+        format!("{head}effects_off = [\"vertical\", \"vw_coupling\"]\n[initial]\nw = \"static\"\n");
+    assert!(driver::parse(&ok, "ok.toml").is_ok());
 }

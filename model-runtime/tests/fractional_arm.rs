@@ -72,7 +72,7 @@ fn swing_text(alpha: f64, damping: &str, solver: &str, every: f64) -> String {
 model = "flexible_arm"
 modes = {{ v = 2, w = 2 }}
 duration = 0.5
-effects_off = ["gravity", "vertical", "hub_translation"]
+effects_off = ["gravity", "vertical", "vw_coupling", "hub_translation"]
 [parameters]
 alpha = {alpha}
 [inputs]
@@ -240,7 +240,7 @@ fn held_arm(alpha: f64, kappa: f64, v0: &[f64], duration: f64, name: &str, dir: 
 model = "flexible_arm"
 modes = {{ v = 4, w = 4 }}
 duration = {duration}
-effects_off = ["gravity", "vertical", "hub_translation", "base_damping"]
+effects_off = ["gravity", "vertical", "vw_coupling", "hub_translation", "base_damping"]
 [parameters]
 alpha = {alpha}
 kappa = {kappa}

@@ -441,7 +441,8 @@ mod tests {
     use crate::registry::FlexibleArm4;
 
     /// A free arm (no prescribed coordinate, so every effect can be off) driven by a hub
-    /// torque, under gravity, with a velocity field so every term is live. `method` is
+    /// torque, under gravity, with a velocity field so every term is live; the
+    /// coordinates the effect `off` carries start at 0. `method` is
     /// the solver: generalized-α also calls the analytic force Jacobians.
     fn scene_text(method: &str, off: &str) -> String {
         format!(
@@ -449,7 +450,6 @@ mod tests {
 model = "flexible_arm"
 modes = {{ v = 4, w = 4 }}
 duration = 0.01
-effects_off = [{off}]
 
 [initial]
 v = [0.01, 0.0, 0.0, 0.0]
@@ -496,6 +496,13 @@ plots = false
                 let quoted = off.map(|e| format!("\"{e}\"")).unwrap_or_default();
                 let mut scene = parse(&scene_text(method, &quoted), "counters.toml")
                     .unwrap_or_else(|e| panic!("scene: {}", e.render()));
+                // Switched off here, not in the text: alone, `vertical` off would be a
+                // scene error (`vw_coupling` needs w), and this test wants each alone.
+                for e in &mut scene.effects {
+                    if Some(e.name.as_str()) == off {
+                        e.enabled = false;
+                    }
+                }
                 scene.output.dir = tmp
                     .path()
                     .join(format!("{method}_{}", off.unwrap_or("all")));

@@ -11,7 +11,9 @@ pub mod profiles;
 mod schema;
 
 pub use error::{Location, SceneError, SceneErrors};
-pub use model_info::{Constraint, CoordInfo, CoordKind, ModelInfo, ParamInfo, Variant};
+pub use model_info::{
+    Constraint, CoordInfo, CoordKind, EffectLinks, ModelInfo, ParamInfo, Variant,
+};
 pub use parse::{load_scene, parse_scene};
 pub use profiles::{CubicSpline, Motion, MotionState, Profile, SplineError};
 pub use schema::*;

@@ -19,6 +19,19 @@ pub struct ModelInfo {
     pub inputs: Vec<String>,
     /// Effect groups that a scene may switch off, e.g. `gravity`.
     pub effects: Vec<String>,
+    /// What switching effects off may contradict: the coordinates each effect removes
+    /// when off, and those it needs when on (by effect name; effects with neither may be
+    /// left out).
+    pub effect_links: Vec<EffectLinks>,
+}
+
+/// The coordinates an effect carries (removed when it is off) and needs (every one of its
+/// terms involves them).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct EffectLinks {
+    pub effect: String,
+    pub carries: Vec<String>,
+    pub needs: Vec<String>,
 }
 
 /// One compiled mode-count combination, e.g. `{ v = 4, w = 4 }`.

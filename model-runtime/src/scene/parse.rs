@@ -576,6 +576,9 @@ fn resolve(cx: &mut Cx, root: &Section, file: &str, models: &[ModelInfo]) -> Opt
     let output = resolve_output(cx, root, file);
 
     let initial = initial?;
+    if let (Some(effects), Some(prescribed)) = (&effects, &prescribed_specs) {
+        check_effect_links(cx, root, model, effects, &initial, prescribed);
+    }
     let prescribed = prescribed_specs?
         .into_iter()
         .map(|(name, spec)| {
@@ -1255,6 +1258,72 @@ fn resolve_effects(cx: &mut Cx, root: &Section, model: &ModelInfo) -> Option<Vec
             })
             .collect()
     })
+}
+
+/// Effects switched off against what the rest of the scene asks for: an effect off removes
+/// the coordinates it carries, so none of them may be prescribed or start away from 0,
+/// and no effect that stays on may need one. Errors point at the effect's entry in
+/// `effects_off` (or at the `effects` list that leaves it out).
+fn check_effect_links(
+    cx: &mut Cx,
+    root: &Section,
+    model: &ModelInfo,
+    effects: &[EffectSetting],
+    initial: &[InitialCondition],
+    prescribed: &[(String, MotionSpec)],
+) {
+    let enabled = |name: &str| effects.iter().any(|e| e.name == name && e.enabled);
+    let span_of = |name: &str| -> Range<usize> {
+        if let Some((key_span, v)) = root.get("effects_off") {
+            if let DeValue::Array(items) = v.get_ref() {
+                for item in items.iter() {
+                    if matches!(item.get_ref(), DeValue::String(s) if s.as_ref() == name) {
+                        return item.span();
+                    }
+                }
+            }
+            return key_span;
+        }
+        root.get("effects").map(|(_, v)| v.span()).unwrap_or(0..0)
+    };
+    for off in model.effect_links.iter().filter(|l| !enabled(&l.effect)) {
+        for c in &off.carries {
+            let why = if prescribed.iter().any(|(n, _)| n == c) {
+                Some(format!("`{c}` is prescribed"))
+            } else {
+                initial
+                    .iter()
+                    .find(|i| &i.name == c)
+                    // "static" is fine: a removed coordinate's rest position is 0.
+                    .filter(|i| i.position.iter().chain(&i.velocity).any(|x| *x != 0.0))
+                    .map(|_| format!("`{c}` is given an initial value in [initial]"))
+            };
+            if let Some(why) = why {
+                cx.invalid(
+                    span_of(&off.effect),
+                    format!(
+                        "effect `{}` is off, which removes `{c}` from the model, but {why}",
+                        off.effect
+                    ),
+                    format!("keep `{}` on, or leave `{c}` at rest at 0", off.effect),
+                );
+            }
+            for on in model
+                .effect_links
+                .iter()
+                .filter(|l| enabled(&l.effect) && l.needs.contains(c))
+            {
+                cx.invalid(
+                    span_of(&off.effect),
+                    format!(
+                        "effect `{}` is off, which removes `{c}`, but effect `{}` is on and every one of its terms involves `{c}`",
+                        off.effect, on.effect
+                    ),
+                    format!("switch `{}` off too, or keep `{}` on", on.effect, off.effect),
+                );
+            }
+        }
+    }
 }
 
 fn resolve_solver(cx: &mut Cx, root: &Section, duration: Option<f64>) -> Option<Solver> {

@@ -49,6 +49,7 @@ fn arm() -> ModelInfo {
             .iter()
             .map(|s| s.to_string())
             .collect(),
+        effect_links: vec![],
     }
 }
 

@@ -123,16 +123,22 @@ fn an_effect_off_equals_its_parameters_zeroed() {
     }
 }
 
-/// Tip trajectories of the default scene (0.3 s, RK4) with `extra` added at the top level
-/// and `parameters` as its `[parameters]` table.
-fn default_tips(extra: &str, parameters: &str, name: &str, dir: &Path) -> (Vec<f64>, Vec<f64>) {
+/// Tip trajectories of the default scene (0.3 s; its DOPRI5, or RK4 if `fixed_step`) with
+/// `extra` added at the top level and `parameters` as its `[parameters]` table.
+fn default_tips(
+    fixed_step: bool,
+    extra: &str,
+    parameters: &str,
+    name: &str,
+    dir: &Path,
+) -> (Vec<f64>, Vec<f64>) {
     let text = std::fs::read_to_string(scenes_dir().join("default.toml")).expect("scene");
-    // A fixed step: with an effect's energy channel gone the adaptive step control sees a
-    // different state norm, and would take other steps.
-    let text = text
-        .replace("duration = 2.0", &format!("duration = 0.3\n{extra}"))
-        .replace("method = \"dopri5\"", "method = \"rk4\"\ndt = 2e-4")
-        .replace("rtol = 1e-8\natol = 1e-10\n", "");
+    let mut text = text.replace("duration = 2.0", &format!("duration = 0.3\n{extra}"));
+    if fixed_step {
+        text = text
+            .replace("method = \"dopri5\"", "method = \"rk4\"\ndt = 2e-4")
+            .replace("rtol = 1e-8\natol = 1e-10\n", "");
+    }
     let text = format!("{text}\n[parameters]\n{parameters}\n");
     let mut sc =
         driver::parse(&text, &format!("{name}.toml")).unwrap_or_else(|e| panic!("{}", e.render()));
@@ -145,7 +151,8 @@ fn default_tips(extra: &str, parameters: &str, name: &str, dir: &Path) -> (Vec<f
 }
 
 /// The whole run, not only the right-hand side: an effect off and its parameters zeroed
-/// give the same trajectories.
+/// give the same trajectories, with a fixed step and with DOPRI5's step control (the
+/// effect's energy channel, gone when it is off, is not in the error estimate).
 #[test]
 fn a_run_with_an_effect_off_equals_the_run_with_its_parameters_zeroed() {
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -155,30 +162,40 @@ fn a_run_with_an_effect_off_equals_the_run_with_its_parameters_zeroed() {
         ("base_damping", "mu_theta = 0\nmu_d = 0"),
         ("internal_damping", "kappa = 0"),
     ];
-    let full = default_tips("", "", "full", tmp.path());
-    for (effect, zero) in cases {
-        let off = default_tips(
-            &format!("effects_off = [\"{effect}\"]"),
-            "",
-            &format!("off_{effect}"),
-            tmp.path(),
-        );
-        let zeroed = default_tips("", zero, &format!("zero_{effect}"), tmp.path());
-        let rel = |a: &[f64], b: &[f64]| {
-            assert_eq!(a.len(), b.len(), "{effect}: same samples");
-            let scale = a.iter().fold(0.0_f64, |m, x| m.max(x.abs())).max(1e-300);
-            a.iter()
-                .zip(b)
-                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
-                / scale
+    for fixed_step in [true, false] {
+        let run = |extra: &str, zero: &str, name: &str| {
+            default_tips(
+                fixed_step,
+                extra,
+                zero,
+                &format!("{name}_{fixed_step}"),
+                tmp.path(),
+            )
         };
-        let d = rel(&off.0, &zeroed.0).max(rel(&off.1, &zeroed.1));
-        let size = rel(&full.0, &off.0).max(rel(&full.1, &off.1));
-        println!(
-            "{effect}: off vs zeroed {d:.2e}; the effect itself changes the tips by {size:.2e}"
+        let full = run("", "", "full");
+        for (effect, zero) in cases {
+            let off = run(
+                &format!("effects_off = [\"{effect}\"]"),
+                "",
+                &format!("off_{effect}"),
+            );
+            let zeroed = run("", zero, &format!("zero_{effect}"));
+            let rel = |a: &[f64], b: &[f64]| {
+                assert_eq!(a.len(), b.len(), "{effect}: same samples");
+                let scale = a.iter().fold(0.0_f64, |m, x| m.max(x.abs())).max(1e-300);
+                a.iter()
+                    .zip(b)
+                    .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
+                    / scale
+            };
+            let d = rel(&off.0, &zeroed.0).max(rel(&off.1, &zeroed.1));
+            let size = rel(&full.0, &off.0).max(rel(&full.1, &off.1));
+            println!(
+            "{effect} (fixed step: {fixed_step}): off vs zeroed {d:.2e}; the effect itself changes the tips by {size:.2e}"
         );
-        assert!(d <= 1e-12, "{effect}: {d:e}");
-        assert!(size > 1e-9, "{effect} must matter in this scene");
+            assert!(d <= 1e-12, "{effect}: {d:e}");
+            assert!(size > 1e-9, "{effect} must matter in this scene");
+        }
     }
 }
 

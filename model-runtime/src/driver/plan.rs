@@ -342,7 +342,13 @@ pub fn plan(
         }
     }
 
-    let (method, options) = integrator_settings(scene);
+    let (method, mut options) = integrator_settings(scene);
+    // The energy channels ride along as extra coordinates [nf, nf + nc) of the reduced
+    // system, so in its first-order state [q; q'] at those offsets in both halves. They are
+    // quadratures nothing reads back: keeping them out of the error estimate means adding
+    // or dropping one (an effect off against its parameters zeroed) cannot move a step.
+    let (nf, nc) = (free.len(), channels.len());
+    options.error_excluded = (nf..nf + nc).chain(2 * nf + nc..2 * (nf + nc)).collect();
     Ok(Plan {
         duration: scene.duration,
         names,

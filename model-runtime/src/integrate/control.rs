@@ -49,16 +49,49 @@ pub(crate) fn eval<S: OdeSystem + ?Sized>(
 
 /// Weighted RMS norm `sqrt(mean((e_i / (atol + rtol max(|a_i|, |b_i|)))²))`.
 pub(crate) fn wrms(e: &[f64], a: &[f64], b: &[f64], rtol: f64, atol: f64) -> f64 {
-    if e.is_empty() {
-        return 0.0;
-    }
+    wrms_counted(e, a, b, rtol, atol, &[])
+}
+
+/// [`wrms`] over the components `i` with `counted[i]` (all of them if `counted` is
+/// empty).
+pub(crate) fn wrms_counted(
+    e: &[f64],
+    a: &[f64],
+    b: &[f64],
+    rtol: f64,
+    atol: f64,
+    counted: &[bool],
+) -> f64 {
     let mut s = 0.0;
+    let mut n = 0usize;
     for i in 0..e.len() {
+        if counted.get(i) == Some(&false) {
+            continue;
+        }
         let sk = atol + rtol * a[i].abs().max(b[i].abs());
         let r = e[i] / sk;
         s += r * r;
+        n += 1;
     }
-    (s / e.len() as f64).sqrt()
+    if n == 0 {
+        return 0.0;
+    }
+    (s / n as f64).sqrt()
+}
+
+/// Which components the error estimate counts (empty: all), from
+/// [`super::Options::error_excluded`].
+pub(crate) fn counted_components(n: usize, excluded: &[usize]) -> Vec<bool> {
+    if excluded.iter().all(|&i| i >= n) {
+        return Vec::new();
+    }
+    let mut c = vec![true; n];
+    for &i in excluded {
+        if i < n {
+            c[i] = false;
+        }
+    }
+    c
 }
 
 /// Hairer's PI controller with Lund stabilization (as in DOPRI5):
@@ -140,20 +173,13 @@ pub(crate) fn initial_step<S: OdeSystem + ?Sized>(
     h_max: f64,
     rtol: f64,
     atol: f64,
+    counted: &[bool],
     y1: &mut [f64],
     f1: &mut [f64],
     stats: &mut Stats,
 ) -> Result<f64, IntegrateError> {
-    let n = y.len().max(1) as f64;
-    let mut dnf = 0.0;
-    let mut dny = 0.0;
-    for i in 0..y.len() {
-        let sk = atol + rtol * y[i].abs();
-        dnf += (f0[i] / sk).powi(2);
-        dny += (y[i] / sk).powi(2);
-    }
-    dnf /= n;
-    dny /= n;
+    let dnf = wrms_counted(f0, y, y, rtol, atol, counted).powi(2);
+    let dny = wrms_counted(y, y, y, rtol, atol, counted).powi(2);
     let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
         1e-6
     } else {
@@ -167,12 +193,11 @@ pub(crate) fn initial_step<S: OdeSystem + ?Sized>(
     if eval(sys, t + h, y1, f1, stats)?.is_some() {
         return Ok(h);
     }
-    let mut der2 = 0.0;
+    // y1 is free now: it holds the change of the derivative.
     for i in 0..y.len() {
-        let sk = atol + rtol * y[i].abs();
-        der2 += ((f1[i] - f0[i]) / sk).powi(2);
+        y1[i] = f1[i] - f0[i];
     }
-    let der2 = (der2 / n).sqrt() / h;
+    let der2 = wrms_counted(y1, y, y, rtol, atol, counted) / h;
     let der12 = der2.max(dnf.sqrt());
     let h1 = if der12 <= 1e-15 {
         (h * 1e-3).max(1e-6)

@@ -6,7 +6,8 @@
 //! [0.2, 10]) and his initial-step algorithm.
 
 use super::control::{
-    eval, first_non_finite, initial_step, stage_time, wrms, NonFinite, PiController, Verdict,
+    eval, first_non_finite, initial_step, stage_time, wrms_counted, NonFinite, PiController,
+    Verdict,
 };
 use super::{IntegrateError, OdeSystem, Options, Quantity, Stepper, Work};
 
@@ -85,6 +86,8 @@ pub(crate) struct Dopri5 {
     initial: Option<f64>,
     rtol: f64,
     atol: f64,
+    /// Components the local error counts (empty: all).
+    counted: Vec<bool>,
     ctrl: PiController,
     t_prev: f64,
     t: f64,
@@ -107,6 +110,7 @@ impl Dopri5 {
             initial: opts.initial_step,
             rtol: opts.rtol,
             atol: opts.atol,
+            counted: super::control::counted_components(n, &opts.error_excluded),
             ctrl: PiController::hairer(5.0, 0.2, 10.0),
             t_prev: 0.0,
             t: 0.0,
@@ -178,6 +182,7 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Dopri5 {
                     self.h_max,
                     self.rtol,
                     self.atol,
+                    &self.counted,
                     &mut self.tmp,
                     &mut self.y_new,
                     &mut work.stats,
@@ -244,7 +249,14 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Dopri5 {
                 }
                 self.err[i] = h * e;
             }
-            let err = wrms(&self.err, &self.y, &self.y_new, self.rtol, self.atol);
+            let err = wrms_counted(
+                &self.err,
+                &self.y,
+                &self.y_new,
+                self.rtol,
+                self.atol,
+                &self.counted,
+            );
             match self.ctrl.judge(err, h, self.h_max) {
                 Verdict::Accept { h_next } => self.h = h_next,
                 Verdict::Reject { h_next } => {

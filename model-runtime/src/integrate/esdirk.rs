@@ -21,8 +21,8 @@
 use nalgebra::DMatrix;
 
 use super::control::{
-    eval, fd_jacobian, first_non_finite, hermite, initial_step, stage_time, wrms, NonFinite,
-    PiController, Verdict,
+    eval, fd_jacobian, first_non_finite, hermite, initial_step, stage_time, wrms, wrms_counted,
+    NonFinite, PiController, Verdict,
 };
 use super::dense::Lu;
 use super::{IntegrateError, OdeSystem, Options, Quantity, Stepper, Work};
@@ -98,6 +98,8 @@ pub(crate) struct Esdirk {
     initial: Option<f64>,
     rtol: f64,
     atol: f64,
+    /// Components the local error counts (empty: all).
+    counted: Vec<bool>,
     newton_max: usize,
     kappa: f64,
     ctrl: PiController,
@@ -135,6 +137,7 @@ impl Esdirk {
             initial: opts.initial_step,
             rtol,
             atol: opts.atol,
+            counted: super::control::counted_components(n, &opts.error_excluded),
             newton_max: opts.newton_max_iterations,
             // Hairer's RADAU5 choice: tighter than the local error, never below round-off.
             kappa: (10.0 * f64::EPSILON / rtol).max(0.03_f64.min(rtol.sqrt())),
@@ -358,6 +361,7 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Esdirk {
                     self.h_max,
                     self.rtol,
                     self.atol,
+                    &self.counted,
                     &mut self.z,
                     &mut self.tmp,
                     &mut work.stats,
@@ -438,7 +442,14 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Esdirk {
                 }
                 self.err[i] = h * e;
             }
-            let err = wrms(&self.err, &self.y, &self.z, self.rtol, self.atol);
+            let err = wrms_counted(
+                &self.err,
+                &self.y,
+                &self.z,
+                self.rtol,
+                self.atol,
+                &self.counted,
+            );
             match self.ctrl.judge(err, h, self.h_max) {
                 Verdict::Accept { h_next } => {
                     // Keep the LU when the increase would be small.

@@ -135,6 +135,10 @@ pub struct Options {
     pub sample_interval: Option<f64>,
     /// Newton iterations per implicit stage before the attempt counts as failed.
     pub newton_max_iterations: usize,
+    /// Components of the first-order state left out of the local error estimate:
+    /// quadratures that nothing else reads (energy bookkeeping), so that adding them
+    /// cannot change the steps the solution takes. Out-of-range indices are ignored.
+    pub error_excluded: Vec<usize>,
 }
 
 impl Default for Options {
@@ -151,6 +155,7 @@ impl Default for Options {
             breakpoints: Vec::new(),
             sample_interval: None,
             newton_max_iterations: 8,
+            error_excluded: Vec::new(),
         }
     }
 }

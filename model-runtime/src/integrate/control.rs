@@ -94,6 +94,82 @@ pub(crate) fn counted_components(n: usize, excluded: &[usize]) -> Vec<bool> {
     c
 }
 
+/// A non-finite evaluation where no smaller step can help (the start, a restart, a fixed
+/// step) is an error.
+pub(crate) fn check(bad: Option<NonFinite>) -> Result<(), IntegrateError> {
+    match bad {
+        Some(nf) => Err(nf.into_error()),
+        None => Ok(()),
+    }
+}
+
+/// How an embedded pair's steps are set (DOPRI5, ESDIRK): a fixed step, or the error
+/// tolerances with the first step and the bound on later ones.
+#[derive(Debug, Clone)]
+pub(crate) struct StepSettings {
+    /// Step control off: every step this long.
+    pub fixed: Option<f64>,
+    pub h_max: f64,
+    /// The user's first step; `None`: Hairer's estimate.
+    pub initial: Option<f64>,
+    pub rtol: f64,
+    pub atol: f64,
+    /// Components the local error counts (empty: all).
+    pub counted: Vec<bool>,
+}
+
+impl StepSettings {
+    pub fn new(n: usize, opts: &super::Options, span: f64) -> Self {
+        Self {
+            fixed: opts.step,
+            h_max: opts.max_step.min(span.abs()).max(f64::MIN_POSITIVE),
+            initial: opts.initial_step,
+            rtol: opts.rtol,
+            atol: opts.atol,
+            counted: counted_components(n, &opts.error_excluded),
+        }
+    }
+
+    /// The local error norm of `e` for a step from `a` to `b`.
+    pub fn error_norm(&self, e: &[f64], a: &[f64], b: &[f64]) -> f64 {
+        wrms_counted(e, a, b, self.rtol, self.atol, &self.counted)
+    }
+
+    /// The first step of a method of `order` from `(t, y)` with `f0 = F(t, y)`: the fixed
+    /// step, the user's (bounded by `h_max`) or Hairer's estimate (`y1`, `f1` scratch).
+    #[allow(clippy::too_many_arguments)]
+    pub fn first_step<S: OdeSystem + ?Sized>(
+        &self,
+        sys: &mut S,
+        t: f64,
+        y: &[f64],
+        f0: &[f64],
+        order: f64,
+        y1: &mut [f64],
+        f1: &mut [f64],
+        stats: &mut Stats,
+    ) -> Result<f64, IntegrateError> {
+        match (self.fixed, self.initial) {
+            (Some(h), _) => Ok(h),
+            (None, Some(h)) => Ok(h.min(self.h_max)),
+            (None, None) => initial_step(
+                sys,
+                t,
+                y,
+                f0,
+                order,
+                self.h_max,
+                self.rtol,
+                self.atol,
+                &self.counted,
+                y1,
+                f1,
+                stats,
+            ),
+        }
+    }
+}
+
 /// Hairer's PI controller with Lund stabilization (as in DOPRI5):
 /// `h_new = h / clamp(err^α / err_old^β / safety, 1/fac_max, 1/fac_min)`.
 #[derive(Debug, Clone)]

@@ -6,8 +6,7 @@
 //! [0.2, 10]) and his initial-step algorithm.
 
 use super::control::{
-    eval, first_non_finite, initial_step, stage_time, wrms_counted, NonFinite, PiController,
-    Verdict,
+    check, eval, first_non_finite, stage_time, NonFinite, PiController, StepSettings, Verdict,
 };
 use super::{IntegrateError, OdeSystem, Options, Quantity, Stepper, Work};
 
@@ -80,14 +79,8 @@ pub(crate) const D: [f64; 7] = [
 ];
 
 pub(crate) struct Dopri5 {
-    fixed: Option<f64>,
+    set: StepSettings,
     h: f64,
-    h_max: f64,
-    initial: Option<f64>,
-    rtol: f64,
-    atol: f64,
-    /// Components the local error counts (empty: all).
-    counted: Vec<bool>,
     ctrl: PiController,
     t_prev: f64,
     t: f64,
@@ -104,13 +97,8 @@ impl Dopri5 {
     pub(crate) fn new(n: usize, opts: &Options, span: f64) -> Self {
         let z = || vec![0.0; n];
         Self {
-            fixed: opts.step,
+            set: StepSettings::new(n, opts, span),
             h: opts.step.unwrap_or(0.0),
-            h_max: opts.max_step.min(span.abs()).max(f64::MIN_POSITIVE),
-            initial: opts.initial_step,
-            rtol: opts.rtol,
-            atol: opts.atol,
-            counted: super::control::counted_components(n, &opts.error_excluded),
             ctrl: PiController::hairer(5.0, 0.2, 10.0),
             t_prev: 0.0,
             t: 0.0,
@@ -167,35 +155,22 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Dopri5 {
         self.t = t0;
         self.t_prev = t0;
         self.y.copy_from_slice(y0);
-        if let Some(nf) = eval(sys, t_eval, &self.y, &mut self.k[0], &mut work.stats)? {
-            return Err(nf.into_error());
-        }
-        if self.fixed.is_none() {
-            self.h = match self.initial {
-                Some(h) => h.min(self.h_max),
-                None => initial_step(
-                    sys,
-                    t_eval,
-                    &self.y,
-                    &self.k[0],
-                    5.0,
-                    self.h_max,
-                    self.rtol,
-                    self.atol,
-                    &self.counted,
-                    &mut self.tmp,
-                    &mut self.y_new,
-                    &mut work.stats,
-                )?,
-            };
-        }
+        check(eval(sys, t_eval, &self.y, &mut self.k[0], &mut work.stats)?)?;
+        self.h = self.set.first_step(
+            sys,
+            t_eval,
+            &self.y,
+            &self.k[0],
+            5.0,
+            &mut self.tmp,
+            &mut self.y_new,
+            &mut work.stats,
+        )?;
         Ok(())
     }
 
     fn restart(&mut self, sys: &mut S, t_eval: f64, work: &mut Work) -> Result<(), IntegrateError> {
-        if let Some(nf) = eval(sys, t_eval, &self.y, &mut self.k[0], &mut work.stats)? {
-            return Err(nf.into_error());
-        }
+        check(eval(sys, t_eval, &self.y, &mut self.k[0], &mut work.stats)?)?;
         self.ctrl.reset();
         Ok(())
     }
@@ -216,11 +191,13 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Dopri5 {
         let n = self.y.len();
         for s in 1..7 {
             if let Some(nf) = self.stage(sys, s, t, h, t_new, at_break, work)? {
-                if self.fixed.is_some() {
+                if self.set.fixed.is_some() {
                     return Err(nf.into_error());
                 }
                 work.nonfinite = Some(nf);
-                if let Verdict::Reject { h_next } = self.ctrl.judge(f64::INFINITY, h, self.h_max) {
+                if let Verdict::Reject { h_next } =
+                    self.ctrl.judge(f64::INFINITY, h, self.set.h_max)
+                {
                     self.h = h_next;
                 }
                 return Ok(false);
@@ -232,16 +209,16 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Dopri5 {
                 component,
                 quantity: Quantity::State,
             };
-            if self.fixed.is_some() {
+            if self.set.fixed.is_some() {
                 return Err(nf.into_error());
             }
             work.nonfinite = Some(nf);
-            if let Verdict::Reject { h_next } = self.ctrl.judge(f64::INFINITY, h, self.h_max) {
+            if let Verdict::Reject { h_next } = self.ctrl.judge(f64::INFINITY, h, self.set.h_max) {
                 self.h = h_next;
             }
             return Ok(false);
         }
-        if self.fixed.is_none() {
+        if self.set.fixed.is_none() {
             for i in 0..n {
                 let mut e = 0.0;
                 for (s, ks) in self.k.iter().enumerate() {
@@ -249,15 +226,8 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Dopri5 {
                 }
                 self.err[i] = h * e;
             }
-            let err = wrms_counted(
-                &self.err,
-                &self.y,
-                &self.y_new,
-                self.rtol,
-                self.atol,
-                &self.counted,
-            );
-            match self.ctrl.judge(err, h, self.h_max) {
+            let err = self.set.error_norm(&self.err, &self.y, &self.y_new);
+            match self.ctrl.judge(err, h, self.set.h_max) {
                 Verdict::Accept { h_next } => self.h = h_next,
                 Verdict::Reject { h_next } => {
                     self.h = h_next;

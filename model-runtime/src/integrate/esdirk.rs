@@ -21,8 +21,8 @@
 use nalgebra::DMatrix;
 
 use super::control::{
-    eval, fd_jacobian, first_non_finite, hermite, initial_step, stage_time, wrms, wrms_counted,
-    NonFinite, PiController, Verdict,
+    check, eval, fd_jacobian, first_non_finite, hermite, stage_time, wrms, NonFinite, PiController,
+    StepSettings, Verdict,
 };
 use super::dense::Lu;
 use super::{IntegrateError, OdeSystem, Options, Quantity, Stepper, Work};
@@ -92,14 +92,8 @@ enum StageFailure {
 }
 
 pub(crate) struct Esdirk {
-    fixed: Option<f64>,
+    set: StepSettings,
     h: f64,
-    h_max: f64,
-    initial: Option<f64>,
-    rtol: f64,
-    atol: f64,
-    /// Components the local error counts (empty: all).
-    counted: Vec<bool>,
     newton_max: usize,
     kappa: f64,
     ctrl: PiController,
@@ -131,13 +125,8 @@ impl Esdirk {
         let z = || vec![0.0; n];
         let rtol = opts.rtol;
         Self {
-            fixed: opts.step,
+            set: StepSettings::new(n, opts, span),
             h: opts.step.unwrap_or(0.0),
-            h_max: opts.max_step.min(span.abs()).max(f64::MIN_POSITIVE),
-            initial: opts.initial_step,
-            rtol,
-            atol: opts.atol,
-            counted: super::control::counted_components(n, &opts.error_excluded),
             newton_max: opts.newton_max_iterations,
             // Hairer's RADAU5 choice: tighter than the local error, never below round-off.
             kappa: (10.0 * f64::EPSILON / rtol).max(0.03_f64.min(rtol.sqrt())),
@@ -165,7 +154,7 @@ impl Esdirk {
     }
 
     fn newton_norm(&self) -> f64 {
-        wrms(&self.delta, &self.y, &self.y, self.rtol, self.atol)
+        wrms(&self.delta, &self.y, &self.y, self.set.rtol, self.set.atol)
     }
 
     fn update_jacobian<S: OdeSystem + ?Sized>(
@@ -315,7 +304,7 @@ impl Esdirk {
             self.refresh_jac = true;
             return Ok(false);
         }
-        match (failure, self.fixed) {
+        match (failure, self.set.fixed) {
             (StageFailure::NonFinite(nf), Some(_)) => Err(nf.into_error()),
             (StageFailure::Newton(reason), Some(_)) => {
                 Err(IntegrateError::NewtonFailure { t, h, reason })
@@ -346,36 +335,23 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Esdirk {
         self.t_prev = t0;
         self.t_k0 = t_eval;
         self.y.copy_from_slice(y0);
-        if let Some(nf) = eval(sys, t_eval, &self.y, &mut self.k[0], &mut work.stats)? {
-            return Err(nf.into_error());
-        }
-        if self.fixed.is_none() {
-            self.h = match self.initial {
-                Some(h) => h.min(self.h_max),
-                None => initial_step(
-                    sys,
-                    t_eval,
-                    &self.y,
-                    &self.k[0],
-                    4.0,
-                    self.h_max,
-                    self.rtol,
-                    self.atol,
-                    &self.counted,
-                    &mut self.z,
-                    &mut self.tmp,
-                    &mut work.stats,
-                )?,
-            };
-        }
+        check(eval(sys, t_eval, &self.y, &mut self.k[0], &mut work.stats)?)?;
+        self.h = self.set.first_step(
+            sys,
+            t_eval,
+            &self.y,
+            &self.k[0],
+            4.0,
+            &mut self.z,
+            &mut self.tmp,
+            &mut work.stats,
+        )?;
         Ok(())
     }
 
     fn restart(&mut self, sys: &mut S, t_eval: f64, work: &mut Work) -> Result<(), IntegrateError> {
         self.t_k0 = t_eval;
-        if let Some(nf) = eval(sys, t_eval, &self.y, &mut self.k[0], &mut work.stats)? {
-            return Err(nf.into_error());
-        }
+        check(eval(sys, t_eval, &self.y, &mut self.k[0], &mut work.stats)?)?;
         self.ctrl.reset();
         Ok(())
     }
@@ -434,7 +410,7 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Esdirk {
             }
         }
         // Stiffly accurate: the last stage value is the solution.
-        if self.fixed.is_none() {
+        if self.set.fixed.is_none() {
             for i in 0..n {
                 let mut e = 0.0;
                 for s in 0..STAGES {
@@ -442,15 +418,8 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Esdirk {
                 }
                 self.err[i] = h * e;
             }
-            let err = wrms_counted(
-                &self.err,
-                &self.y,
-                &self.z,
-                self.rtol,
-                self.atol,
-                &self.counted,
-            );
-            match self.ctrl.judge(err, h, self.h_max) {
+            let err = self.set.error_norm(&self.err, &self.y, &self.z);
+            match self.ctrl.judge(err, h, self.set.h_max) {
                 Verdict::Accept { h_next } => {
                     // Keep the LU when the increase would be small.
                     let ratio = h_next / h;

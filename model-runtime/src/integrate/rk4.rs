@@ -5,7 +5,7 @@
 //! next step's first stage, so the interpolant costs nothing except after a breakpoint,
 //! where the right-limit derivative is evaluated anew.
 
-use super::control::{eval, first_non_finite, hermite, stage_time};
+use super::control::{check, eval, first_non_finite, hermite, stage_time};
 use super::{IntegrateError, OdeSystem, Options, Quantity, Stepper, Work};
 
 pub(crate) struct Rk4 {
@@ -43,13 +43,6 @@ impl Rk4 {
             k4: z(),
             tmp: z(),
         }
-    }
-}
-
-fn check(bad: Option<super::control::NonFinite>) -> Result<(), IntegrateError> {
-    match bad {
-        Some(nf) => Err(nf.into_error()),
-        None => Ok(()),
     }
 }
 

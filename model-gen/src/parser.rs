@@ -1175,7 +1175,7 @@ impl<'s> Parser<'s> {
     fn expr_d(&mut self) -> PResult<(Expr, u32)> {
         self.enter()?;
         let start = self.peek().span.start;
-        let (mut lhs, mut depth) = if self.at(TokenKind::Minus) {
+        let (lhs, depth) = if self.at(TokenKind::Minus) {
             self.bump();
             let (inner, d) = self.term()?;
             let d = self.deeper(d, start)?;
@@ -1189,14 +1189,28 @@ impl<'s> Parser<'s> {
         } else {
             self.term()?
         };
-        loop {
-            let op = match self.peek().kind {
-                TokenKind::Plus => BinOp::Add,
-                TokenKind::Minus => BinOp::Sub,
-                _ => break,
-            };
+        let additive = |k: &TokenKind| match k {
+            TokenKind::Plus => Some(BinOp::Add),
+            TokenKind::Minus => Some(BinOp::Sub),
+            _ => None,
+        };
+        let folded = self.fold_left(start, lhs, depth, additive, Self::term)?;
+        self.leave();
+        Ok(folded)
+    }
+
+    /// `lhs (op next)*`, left-associative: the loop of every binary precedence level.
+    fn fold_left(
+        &mut self,
+        start: usize,
+        mut lhs: Expr,
+        mut depth: u32,
+        op_of: impl Fn(&TokenKind) -> Option<BinOp>,
+        next: fn(&mut Self) -> PResult<(Expr, u32)>,
+    ) -> PResult<(Expr, u32)> {
+        while let Some(op) = op_of(&self.peek().kind) {
             self.bump();
-            let (rhs, rd) = self.term()?;
+            let (rhs, rd) = next(self)?;
             depth = self.deeper(depth.max(rd), start)?;
             lhs = Expr::Binary {
                 op,
@@ -1205,31 +1219,19 @@ impl<'s> Parser<'s> {
                 span: self.span_from(start),
             };
         }
-        self.leave();
         Ok((lhs, depth))
     }
 
     /// `term := power (('*' | '/') power)*`
     fn term(&mut self) -> PResult<(Expr, u32)> {
         let start = self.peek().span.start;
-        let (mut lhs, mut depth) = self.power()?;
-        loop {
-            let op = match self.peek().kind {
-                TokenKind::Star => BinOp::Mul,
-                TokenKind::Slash => BinOp::Div,
-                _ => break,
-            };
-            self.bump();
-            let (rhs, rd) = self.power()?;
-            depth = self.deeper(depth.max(rd), start)?;
-            lhs = Expr::Binary {
-                op,
-                lhs: Box::new(lhs),
-                rhs: Box::new(rhs),
-                span: self.span_from(start),
-            };
-        }
-        Ok((lhs, depth))
+        let (lhs, depth) = self.power()?;
+        let multiplicative = |k: &TokenKind| match k {
+            TokenKind::Star => Some(BinOp::Mul),
+            TokenKind::Slash => Some(BinOp::Div),
+            _ => None,
+        };
+        self.fold_left(start, lhs, depth, multiplicative, Self::power)
     }
 
     /// `power := postfix ['^' INT]`

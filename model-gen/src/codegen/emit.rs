@@ -481,6 +481,10 @@ fn rust_str(s: &str) -> String {
 
 /// Rust source of the model type `name` for one variant. `spec_path` is included with
 /// `include_str!` so that editing the spec rebuilds.
+///
+/// The source is assembled from named pieces (the struct, its constructors, the named
+/// parameters, the operation counts, the `Model` impl), each from the bodies the terms
+/// give; the pieces are computed in the order their errors should be reported.
 pub fn emit(
     dv: &Derivation,
     mm: &ModalModel,
@@ -490,159 +494,280 @@ pub fn emit(
 ) -> Result<String, Diagnostic> {
     let model = &dv.model;
     let lay = layout(model, mm, variant)?;
-    let rt = "::model_runtime";
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "/// The `{}` model, generated from its spec by model-gen.",
-        model.name
-    );
-    let _ = writeln!(s, "pub struct {name} {{ p: Vec<f64>, c: Vec<f64>, tb: Vec<Vec<f64>>, flat: Vec<f64>, m0: Vec<f64>, m_base: Vec<f64>, m_switched: Vec<(u64, Vec<(usize, f64)>)>, desc: {rt}::model::ModelDescription }}");
-    // Description.
-    let mut coords = String::new();
-    for (c, o) in &lay.coords {
-        let _ = write!(
-            coords,
-            "{rt}::model::CoordinateDesc {{ name: {}, count: 1, offset: {o}, is_field: false }},",
-            rust_str(model.name(*c))
-        );
+    let e = Emitter {
+        rt: "::model_runtime",
+        name,
+        model,
+        lay: &lay,
+    };
+    let coefs = e.coefficients()?;
+    let mass = e.mass_bodies()?;
+    let forces = e.force_body()?;
+    let (jacobians, potential) = e.jacobian_and_potential_bodies()?;
+    Ok([
+        e.struct_decl(),
+        e.inherent_impl(spec_path, &coefs, &mass),
+        e.params_struct(),
+        e.group_costs(),
+        e.model_impl(&mass, &forces, &jacobians, potential.as_deref()),
+    ]
+    .concat())
+}
+
+/// What every piece of one model's code reads: the runtime's path, the type's name, the
+/// spec's model and its layout for the variant.
+struct Emitter<'a> {
+    rt: &'static str,
+    name: &'a str,
+    model: &'a Model,
+    lay: &'a Layout,
+}
+
+/// The mass matrix's terms: the constant part, per effect group, formed once at
+/// construction (summed in group order, so a group switched off gives the same bits as its
+/// parameters set to zero), and the coordinate-dependent rest behind mask tests.
+struct MassBodies {
+    constant: String,
+    varying: String,
+    /// The effects of the groups that have a constant part.
+    constant_mask: u64,
+}
+
+impl Emitter<'_> {
+    /// The group's opening: always-on terms in a plain block, the others behind
+    /// `on & mask == mask`.
+    fn group_open(mask: u64) -> String {
+        if mask == 0 {
+            "{\n".to_string()
+        } else {
+            format!("if on & {mask:#x} == {mask:#x} {{\n")
+        }
     }
-    for (f, o, n) in &lay.fields {
-        let _ = write!(
-            coords,
-            "{rt}::model::CoordinateDesc {{ name: {}, count: {n}, offset: {o}, is_field: true }},",
-            rust_str(model.name(*f))
-        );
+
+    /// In model-runtime's own unit-test build only (`cfg(test)` is judged where `#[model]`
+    /// expands), each group reports that it is entered: the proof that switched-off groups
+    /// are never evaluated. No other build carries the call.
+    fn counter(&self, function: &str, mask: u64) -> String {
+        format!(
+            "#[cfg(test)]\n{}::model::eval_counters::enter({}, {}, {mask:#x});\n",
+            self.rt,
+            rust_str(self.name),
+            rust_str(function)
+        )
     }
-    let length = model.domain.as_ref().and_then(|d| {
+
+    /// Operation counts of a set of terms, as the runtime's `GroupCost`.
+    fn group_cost(&self, mask: u64, ops: &Ops) -> String {
+        format!(
+            "{rt}::model::GroupCost {{ mask: {mask:#x}, ops: {} }}",
+            ops.code(self.rt),
+            rt = self.rt
+        )
+    }
+
+    /// The per-term coefficients, parameter expressions evaluated at construction.
+    fn coefficients(&self) -> Result<Vec<String>, Diagnostic> {
+        self.lay
+            .terms
+            .iter()
+            .map(|t| param_expr(self.lay, &t.coef))
+            .collect()
+    }
+
+    fn mass_bodies(&self) -> Result<MassBodies, Diagnostic> {
+        let lay = self.lay;
+        let mut out = MassBodies {
+            constant: String::new(),
+            varying: String::new(),
+            constant_mask: 0,
+        };
+        for (mask, ks) in group_by_mask(lay, true) {
+            let (constant, varying): (Vec<usize>, Vec<usize>) =
+                ks.into_iter().partition(|k| lay.terms[*k].time.is_empty());
+            if !constant.is_empty() {
+                out.constant_mask |= mask;
+                let _ = writeln!(
+                    out.constant,
+                    "{{\nlet mut m = vec![0.0_f64; {}];",
+                    lay.dim * lay.dim
+                );
+                for k in constant {
+                    out.constant
+                        .push_str(&term_code(lay, k, &lay.terms[k], self.model)?);
+                }
+                let _ = writeln!(out.constant, "groups.push(({mask:#x}_u64, m));\n}}");
+            }
+            if !varying.is_empty() {
+                out.varying.push_str(&Self::group_open(mask));
+                for k in varying {
+                    out.varying
+                        .push_str(&term_code(lay, k, &lay.terms[k], self.model)?);
+                }
+                out.varying.push_str("}\n");
+            }
+        }
+        Ok(out)
+    }
+
+    /// The force terms, one block per effect group, each named by its effects.
+    fn force_body(&self) -> Result<String, Diagnostic> {
+        let lay = self.lay;
+        let mut body = String::new();
+        for (mask, ks) in group_by_mask(lay, false) {
+            if mask != 0 {
+                let names: Vec<&str> = (0..lay.effects.len())
+                    .filter(|b| mask & (1 << b) != 0)
+                    .map(|b| self.model.name(lay.effects[b]))
+                    .collect();
+                let _ = writeln!(body, "// {}", names.join(" + "));
+            }
+            body.push_str(&Self::group_open(mask));
+            body.push_str(&self.counter("forces", mask));
+            for k in ks {
+                body.push_str(&term_code(lay, k, &lay.terms[k], self.model)?);
+            }
+            body.push_str("}\n");
+        }
+        Ok(body)
+    }
+
+    /// The Jacobians' body and, when every static term is polynomial in q, the closed-form
+    /// potential's (None: a static sine or cosine term, for which the trait's line
+    /// integral serves).
+    fn jacobian_and_potential_bodies(&self) -> Result<(String, Option<String>), Diagnostic> {
+        let lay = self.lay;
+        let mut jac = String::new();
+        let mut pot = String::new();
+        let mut polynomial = true;
+        for (mask, ks) in group_by_mask(lay, false) {
+            let open = Self::group_open(mask);
+            jac.push_str(&open);
+            jac.push_str(&self.counter("force_jacobians", mask));
+            pot.push_str(&open);
+            for k in ks {
+                let t = &lay.terms[k];
+                jac.push_str(&jacobian_code(lay, k, t, self.model)?);
+                if is_static_trigonometric(t) {
+                    polynomial = false;
+                }
+                if let Some(code) = potential_code(lay, k, t, self.model)? {
+                    pot.push_str(&code);
+                }
+            }
+            jac.push_str("}\n");
+            pot.push_str("}\n");
+        }
+        Ok((jac, polynomial.then_some(pot)))
+    }
+
+    fn struct_decl(&self) -> String {
+        format!(
+            "/// The `{}` model, generated from its spec by model-gen.\n\
+             pub struct {} {{ p: Vec<f64>, c: Vec<f64>, tb: Vec<Vec<f64>>, flat: Vec<f64>, m0: Vec<f64>, m_base: Vec<f64>, m_switched: Vec<(u64, Vec<(usize, f64)>)>, desc: {}::model::ModelDescription }}\n",
+            self.model.name, self.name, self.rt
+        )
+    }
+
+    /// Index of the parameter that is the domain's upper end (the length), if it is one.
+    fn length_parameter(&self) -> Option<usize> {
+        let d = self.model.domain.as_ref()?;
         match d.hi.terms.keys().next().map(|m| m.0.as_slice()) {
-            Some([(Atom::Const(s), 1)]) => lay.params.iter().position(|p| p == s),
+            Some([(Atom::Const(s), 1)]) => self.lay.params.iter().position(|p| p == s),
             _ => None,
         }
-    });
-    let alpha = model
-        .damping
-        .as_ref()
-        .and_then(|d| lay.params.iter().position(|p| *p == d.alpha));
-    let mut params = String::new();
-    for (k, p) in lay.params.iter().enumerate() {
-        let info = model.info(*p);
-        let value = match &info.kind {
-            SymKind::Parameter { value } => coef_f64(value),
-            _ => 0.0,
-        };
-        let cons = if Some(k) == length {
-            "Positive"
-        } else if Some(k) == alpha {
-            "UnitInterval"
-        } else {
-            "NonNegative"
-        };
-        let _ = write!(
-            params,
-            "{rt}::model::ParameterDesc {{ name: {}, default: {}, constraint: {rt}::model::Constraint::{cons}, doc: {} }},",
-            rust_str(&info.name),
-            f64_lit(value),
-            rust_str(info.doc.as_deref().unwrap_or(""))
-        );
     }
-    let inputs: Vec<String> = lay
-        .inputs
-        .iter()
-        .map(|i| rust_str(model.name(*i)))
-        .collect();
-    let mut effects = String::new();
-    let needs = effect_needs(&lay);
-    for e in &model.effects {
-        let carries: Vec<String> = e.carries.iter().map(|c| rust_str(model.name(*c))).collect();
-        let needed: Vec<String> = lay
-            .effects
-            .iter()
-            .position(|x| *x == e.sym)
-            .map(|b| {
-                needs[b]
-                    .iter()
-                    .filter(|c| !e.carries.contains(c))
-                    .map(|c| rust_str(model.name(*c)))
-                    .collect()
-            })
-            .unwrap_or_default();
-        let _ = write!(
-            effects,
-            "{rt}::model::EffectDesc {{ name: {}, doc: {}, carries: vec![{}], needs: vec![{}] }},",
-            rust_str(model.name(e.sym)),
-            rust_str(e.doc.as_deref().unwrap_or("")),
-            carries.join(", "),
-            needed.join(", ")
-        );
-    }
-    let opt = |o: Option<usize>| o.map(|k| format!("Some({k})")).unwrap_or("None".into());
-    let bounds = super::validity::deflection_bounds(model, &lay.fields);
-    let specs: Vec<String> = lay.tables.iter().map(spec_code).collect();
-    let coefs: Vec<String> = lay
-        .terms
-        .iter()
-        .map(|t| param_expr(&lay, &t.coef))
-        .collect::<Result<_, _>>()?;
-    let field_counts: String = lay
-        .fields
-        .iter()
-        .map(|f| f.2.to_string())
-        .collect::<Vec<_>>()
-        .join(", ");
-    // The constant part of M is formed once, at construction; only the terms that depend
-    // on the coordinates are evaluated per call.
-    // Both parts are switched by the effects like the forces: the constant part is formed
-    // per effect group at construction (summed in group order, so a group switched off
-    // gives the same bits as its parameters set to zero), the rest sits behind mask tests.
-    let mut mass_body = String::new();
-    let mut mass_const = String::new();
-    let mut const_mask = 0u64;
-    for (mask, ks) in group_by_mask(&lay, true) {
-        let (constant, varying): (Vec<usize>, Vec<usize>) =
-            ks.into_iter().partition(|k| lay.terms[*k].time.is_empty());
-        if !constant.is_empty() {
-            const_mask |= mask;
-            let _ = writeln!(
-                mass_const,
-                "{{\nlet mut m = vec![0.0_f64; {}];",
-                lay.dim * lay.dim
-            );
-            for k in constant {
-                mass_const.push_str(&term_code(&lay, k, &lay.terms[k], model)?);
-            }
-            let _ = writeln!(mass_const, "groups.push(({mask:#x}_u64, m));\n}}");
-        }
-        if !varying.is_empty() {
-            if mask == 0 {
-                mass_body.push_str("{\n");
-            } else {
-                let _ = writeln!(mass_body, "if on & {mask:#x} == {mask:#x} {{");
-            }
-            for k in varying {
-                mass_body.push_str(&term_code(&lay, k, &lay.terms[k], model)?);
-            }
-            mass_body.push_str("}\n");
-        }
-    }
-    let length_code = match length {
-        Some(k) => format!("p[{k}]"),
-        None => "1.0_f64".into(),
-    };
-    let _ = writeln!(
-        s,
-        r#"
-#[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, non_snake_case)]
-impl {name} {{
-    /// Number of coordinates (and speeds).
-    pub const DIM: usize = {dim};
-    /// Mode counts per field, in state order.
-    pub const MODES: &'static [usize] = &[{field_counts}];
-    /// Whether the mass matrix is independent of the coordinates.
-    pub const MASS_IS_CONSTANT: bool = {mconst};
-    /// The spec this model was generated from (included so that editing it rebuilds).
-    pub const SPEC: &'static str = {spec_src};
 
+    /// Index of the fractional damping's order, if the spec has one.
+    fn alpha_parameter(&self) -> Option<usize> {
+        let d = self.model.damping.as_ref()?;
+        self.lay.params.iter().position(|p| *p == d.alpha)
+    }
+
+    fn coordinate_descs(&self) -> String {
+        let (rt, lay) = (self.rt, self.lay);
+        let mut coords = String::new();
+        for (c, o) in &lay.coords {
+            let _ = write!(
+                coords,
+                "{rt}::model::CoordinateDesc {{ name: {}, count: 1, offset: {o}, is_field: false }},",
+                rust_str(self.model.name(*c))
+            );
+        }
+        for (f, o, n) in &lay.fields {
+            let _ = write!(
+                coords,
+                "{rt}::model::CoordinateDesc {{ name: {}, count: {n}, offset: {o}, is_field: true }},",
+                rust_str(self.model.name(*f))
+            );
+        }
+        coords
+    }
+
+    fn parameter_descs(&self) -> String {
+        let rt = self.rt;
+        let (length, alpha) = (self.length_parameter(), self.alpha_parameter());
+        let mut params = String::new();
+        for (k, p) in self.lay.params.iter().enumerate() {
+            let info = self.model.info(*p);
+            let cons = if Some(k) == length {
+                "Positive"
+            } else if Some(k) == alpha {
+                "UnitInterval"
+            } else {
+                "NonNegative"
+            };
+            let _ = write!(
+                params,
+                "{rt}::model::ParameterDesc {{ name: {}, default: {}, constraint: {rt}::model::Constraint::{cons}, doc: {} }},",
+                rust_str(&info.name),
+                f64_lit(parameter_default(&info.kind)),
+                rust_str(info.doc.as_deref().unwrap_or(""))
+            );
+        }
+        params
+    }
+
+    fn effect_descs(&self) -> String {
+        let (rt, model, lay) = (self.rt, self.model, self.lay);
+        let mut effects = String::new();
+        let needs = effect_needs(lay);
+        for e in &model.effects {
+            let carries: Vec<String> = e.carries.iter().map(|c| rust_str(model.name(*c))).collect();
+            let needed: Vec<String> = lay
+                .effects
+                .iter()
+                .position(|x| *x == e.sym)
+                .map(|b| {
+                    needs[b]
+                        .iter()
+                        .filter(|c| !e.carries.contains(c))
+                        .map(|c| rust_str(model.name(*c)))
+                        .collect()
+                })
+                .unwrap_or_default();
+            let _ = write!(
+                effects,
+                "{rt}::model::EffectDesc {{ name: {}, doc: {}, carries: vec![{}], needs: vec![{}] }},",
+                rust_str(model.name(e.sym)),
+                rust_str(e.doc.as_deref().unwrap_or("")),
+                carries.join(", "),
+                needed.join(", ")
+            );
+        }
+        effects
+    }
+
+    /// `description()`: what the model tells the runtime about itself.
+    fn description_fn(&self) -> String {
+        let (rt, lay) = (self.rt, self.lay);
+        let opt = |o: Option<usize>| o.map(|k| format!("Some({k})")).unwrap_or("None".into());
+        let inputs: Vec<String> = lay
+            .inputs
+            .iter()
+            .map(|i| rust_str(self.model.name(*i)))
+            .collect();
+        format!(
+            r#"
     pub fn description() -> {rt}::model::ModelDescription {{
         {rt}::model::ModelDescription {{
             name: {mname},
@@ -655,7 +780,53 @@ impl {name} {{
             deflection_bounds: vec![{bounds}],
         }}
     }}
+"#,
+            mname = rust_str(&self.model.name),
+            coords = self.coordinate_descs(),
+            params = self.parameter_descs(),
+            inputs = inputs.join(", "),
+            effects = self.effect_descs(),
+            lenp = opt(self.length_parameter()),
+            alphap = opt(self.alpha_parameter()),
+            bounds = super::validity::deflection_bounds(self.model, &lay.fields),
+        )
+    }
 
+    /// The constants, `description()`, `table_specs()`, the constructors and the constant
+    /// mass groups.
+    fn inherent_impl(
+        &self,
+        spec_path: Option<&str>,
+        coefs: &[String],
+        mass: &MassBodies,
+    ) -> String {
+        let (rt, name, lay) = (self.rt, self.name, self.lay);
+        let field_counts: Vec<String> = lay.fields.iter().map(|f| f.2.to_string()).collect();
+        let spec_src = match spec_path {
+            Some(p) => format!("include_str!({})", rust_str(p)),
+            None => "\"\"".into(),
+        };
+        let length_code = match self.length_parameter() {
+            Some(k) => format!("p[{k}]"),
+            None => "1.0_f64".into(),
+        };
+        let specs: Vec<String> = lay.tables.iter().map(spec_code).collect();
+        let lens: Vec<String> = (0..lay.tables.len())
+            .map(|k| lay.table_len(k).to_string())
+            .collect();
+        format!(
+            r#"
+#[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, non_snake_case)]
+impl {name} {{
+    /// Number of coordinates (and speeds).
+    pub const DIM: usize = {dim};
+    /// Mode counts per field, in state order.
+    pub const MODES: &'static [usize] = &[{field_counts}];
+    /// Whether the mass matrix is independent of the coordinates.
+    pub const MASS_IS_CONSTANT: bool = {mconst};
+    /// The spec this model was generated from (included so that editing it rebuilds).
+    pub const SPEC: &'static str = {spec_src};
+{description}
     /// The modal constants, one per distinct table.
     pub fn table_specs() -> Vec<{rt}::modal::TableSpec> {{
         use {rt}::modal::{{Factor, Shape, TableSpec}};
@@ -733,50 +904,44 @@ impl {name} {{
     }}
 }}
 "#,
-        dim = lay.dim,
-        mconst = lay.mass_is_constant(),
-        spec_src = match spec_path {
-            Some(p) => format!("include_str!({})", rust_str(p)),
-            None => "\"\"".into(),
-        },
-        mname = rust_str(&model.name),
-        lenp = opt(length),
-        alphap = opt(alpha),
-        specs = specs.join(",\n"),
-        coefs = coefs.join(",\n"),
-        ntables = lay.tables.len(),
-        inputs = inputs.join(", "),
-        lens = (0..lay.tables.len())
-            .map(|k| lay.table_len(k).to_string())
-            .collect::<Vec<_>>()
-            .join(", "),
-        ncoef = lay.terms.len(),
-        nflat = lay.flat_len(),
-        dim2 = lay.dim * lay.dim,
-    );
+            dim = lay.dim,
+            field_counts = field_counts.join(", "),
+            mconst = lay.mass_is_constant(),
+            description = self.description_fn(),
+            specs = specs.join(",\n"),
+            ntables = lay.tables.len(),
+            lens = lens.join(", "),
+            coefs = coefs.join(",\n"),
+            dim2 = lay.dim * lay.dim,
+            ncoef = lay.terms.len(),
+            nflat = lay.flat_len(),
+            mass_const = mass.constant,
+        )
+    }
 
-    // A parameter struct with the spec's names and defaults.
-    {
+    /// A parameter struct with the spec's names and defaults.
+    fn params_struct(&self) -> String {
+        let (rt, name) = (self.rt, self.name);
         let mut fields = String::new();
         let mut defaults = String::new();
         let mut to_vec = Vec::new();
-        for p in &lay.params {
-            let info = model.info(*p);
-            let value = match &info.kind {
-                SymKind::Parameter { value } => coef_f64(value),
-                _ => 0.0,
-            };
+        for p in &self.lay.params {
+            let info = self.model.info(*p);
             let _ = writeln!(
                 fields,
                 "    /// {}\n    pub {}: f64,",
                 info.doc.as_deref().unwrap_or(&info.name),
                 info.name
             );
-            let _ = writeln!(defaults, "            {}: {},", info.name, f64_lit(value));
+            let _ = writeln!(
+                defaults,
+                "            {}: {},",
+                info.name,
+                f64_lit(parameter_default(&info.kind))
+            );
             to_vec.push(format!("self.{}", info.name));
         }
-        let _ = writeln!(
-            s,
+        format!(
             r#"
 /// Parameters of [`{name}`], by the spec's names, defaulting to the spec's values.
 #[allow(non_snake_case)]
@@ -806,102 +971,32 @@ impl {name} {{
 }}
 "#,
             to_vec = to_vec.join(", ")
-        );
-    }
-    // Mass and forces.
-    let mut force_body = String::new();
-    let mut groups = Vec::new();
-    // In model-runtime's own unit-test build only (`cfg(test)` is judged where `#[model]`
-    // expands), each group reports that it is entered: the proof that switched-off groups
-    // are never evaluated. No other build carries the call.
-    let counter = |function: &str, mask: u64| {
-        format!(
-            "#[cfg(test)]\n{rt}::model::eval_counters::enter({}, {}, {mask:#x});\n",
-            rust_str(name),
-            rust_str(function)
         )
-    };
-    for (mask, ks) in group_by_mask(&lay, false) {
-        let mut ops = Ops::default();
-        for k in &ks {
-            ops += term_ops(&lay, &lay.terms[*k]);
-        }
-        groups.push(format!(
-            "{rt}::model::GroupCost {{ mask: {mask:#x}, ops: {} }}",
-            ops.code(rt)
-        ));
-        if mask == 0 {
-            force_body.push_str("{\n");
-        } else {
-            let names: Vec<&str> = (0..lay.effects.len())
-                .filter(|b| mask & (1 << b) != 0)
-                .map(|b| model.name(lay.effects[b]))
-                .collect();
-            let _ = writeln!(
-                force_body,
-                "// {}\nif on & {mask:#x} == {mask:#x} {{",
-                names.join(" + ")
-            );
-        }
-        force_body.push_str(&counter("forces", mask));
-        for k in ks {
-            force_body.push_str(&term_code(&lay, k, &lay.terms[k], model)?);
-        }
-        force_body.push_str("}\n");
     }
-    let mut jac_body = String::new();
-    let mut pot_body = String::new();
-    let mut potential_ok = true;
-    for (mask, ks) in group_by_mask(&lay, false) {
-        let open = if mask == 0 {
-            "{\n".to_string()
-        } else {
-            format!("if on & {mask:#x} == {mask:#x} {{\n")
-        };
-        jac_body.push_str(&open);
-        jac_body.push_str(&counter("force_jacobians", mask));
-        pot_body.push_str(&open);
-        for k in ks {
-            jac_body.push_str(&jacobian_code(&lay, k, &lay.terms[k], model)?);
-            let t = &lay.terms[k];
-            if t.time
-                .iter()
-                .any(|f| matches!(f, TimeFactor::Sin(_) | TimeFactor::Cos(_)))
-                && t.time.iter().all(|f| {
-                    !matches!(
-                        f,
-                        TimeFactor::Mode { dt: 1.., .. }
-                            | TimeFactor::Coord { dt: 1.., .. }
-                            | TimeFactor::Input { .. }
-                            | TimeFactor::Frac { .. }
-                    )
-                })
-            {
-                potential_ok = false;
+
+    /// `FORCE_GROUPS` and `MASS_GROUPS`: the operation counts of each effect group.
+    fn group_costs(&self) -> String {
+        let (rt, name, lay) = (self.rt, self.name, self.lay);
+        let mut groups = Vec::new();
+        for (mask, ks) in group_by_mask(lay, false) {
+            let mut ops = Ops::default();
+            for k in &ks {
+                ops += term_ops(lay, &lay.terms[*k]);
             }
-            if let Some(code) = potential_code(&lay, k, t, model)? {
-                pot_body.push_str(&code);
+            groups.push(self.group_cost(mask, &ops));
+        }
+        let mut mass_groups = Vec::new();
+        for (mask, ks) in group_by_mask(lay, true) {
+            let mut ops = Ops::default();
+            for k in ks.iter().filter(|k| !lay.terms[**k].time.is_empty()) {
+                ops += term_ops(lay, &lay.terms[*k]);
+            }
+            if ops != Ops::default() {
+                mass_groups.push(self.group_cost(mask, &ops));
             }
         }
-        jac_body.push_str("}\n");
-        pot_body.push_str("}\n");
-    }
-    let mut mass_groups = Vec::new();
-    for (mask, ks) in group_by_mask(&lay, true) {
-        let mut ops = Ops::default();
-        for k in ks.iter().filter(|k| !lay.terms[**k].time.is_empty()) {
-            ops += term_ops(&lay, &lay.terms[*k]);
-        }
-        if ops != Ops::default() {
-            mass_groups.push(format!(
-                "{rt}::model::GroupCost {{ mask: {mask:#x}, ops: {} }}",
-                ops.code(rt)
-            ));
-        }
-    }
-    let _ = writeln!(
-        s,
-        r#"
+        format!(
+            r#"
 impl {name} {{
     /// Operations of each group of force terms (one per effect combination, gated by
     /// `on & mask == mask`), counted as written (model-gen's `emit::Ops`).
@@ -911,43 +1006,27 @@ impl {name} {{
     pub const MASS_GROUPS: &'static [{rt}::model::GroupCost] = &[{mass_groups}];
 }}
 "#,
-        groups = groups.join(",\n"),
-        mass_groups = mass_groups.join(", ")
-    );
-    let tip_arms: String = lay
-        .fields
-        .iter()
-        .enumerate()
-        .map(|(fi, (_, off, n))| {
-            format!(
-                "{fi} => (0..{n}).map(|j| self.flat[{} + j] * q[{off} + j]).sum(),",
-                lay.table_offset(lay.tip_tables[fi])
-            )
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
-    let potential_fn = if potential_ok {
-        format!(
-            r#"fn potential_energy(&self, q: &[f64], on: u64) -> Result<f64, {rt}::model::ModelError> {{
-        {rt}::model::check_len("q", q.len(), {dim})?;
-        let c: &[f64; {ncoef}] = {rt}::model::fixed("coefficients", &self.c)?;
-        let tb: &[f64; {nflat}] = {rt}::model::fixed("tables", &self.flat)?;
-        let mut v = 0.0_f64;
-        {pot_body}
-        Ok(v)
-    }}"#,
-            dim = lay.dim,
-            ncoef = lay.terms.len(),
-            nflat = lay.flat_len(),
+            groups = groups.join(",\n"),
+            mass_groups = mass_groups.join(", ")
         )
-    } else {
-        String::new()
-    };
-    let _ = writeln!(
-        s,
-        r#"
-#[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, non_snake_case, unused_parens)]
-impl {rt}::model::Model for {name} {{
+    }
+
+    /// The `let c` and `let tb` bindings every evaluating function starts with: the
+    /// coefficients and the flat tables as fixed-size arrays.
+    fn fixed_arrays(&self, c: &str, flat: &str) -> String {
+        format!(
+            "let c: &[f64; {ncoef}] = {rt}::model::fixed(\"coefficients\", {c})?;\n\
+             let tb: &[f64; {nflat}] = {rt}::model::fixed(\"tables\", {flat})?;\n",
+            rt = self.rt,
+            ncoef = self.lay.terms.len(),
+            nflat = self.lay.flat_len(),
+        )
+    }
+
+    fn force_jacobians_fn(&self, body: &str) -> String {
+        let (rt, lay) = (self.rt, self.lay);
+        format!(
+            r#"
     fn force_jacobians(&self, t: f64, q: &[f64], u: &[f64], inputs: &[f64], frac: &[f64], on: u64, dfdq: &mut [f64], dfdu: &mut [f64], dfdfrac: &mut [f64]) -> Option<Result<(), {rt}::model::ModelError>> {{
         let checks = (|| {{
             {rt}::model::check_len("q", q.len(), {dim})?;
@@ -966,22 +1045,71 @@ impl {rt}::model::Model for {name} {{
         for x in dfdq.iter_mut().chain(dfdu.iter_mut()).chain(dfdfrac.iter_mut()) {{
             *x = 0.0;
         }}
-        {jac_body}
+        {body}
         Some(Ok(()))
     }}
+"#,
+            dim = lay.dim,
+            dim2 = lay.dim * lay.dim,
+            ninputs = lay.inputs.len(),
+            ncoef = lay.terms.len(),
+            nflat = lay.flat_len(),
+        )
+    }
 
-    {potential_fn}
+    fn potential_energy_fn(&self, body: &str) -> String {
+        format!(
+            r#"
+    fn potential_energy(&self, q: &[f64], on: u64) -> Result<f64, {rt}::model::ModelError> {{
+        {rt}::model::check_len("q", q.len(), {dim})?;
+        {fixed}
+        let mut v = 0.0_f64;
+        {body}
+        Ok(v)
+    }}
+"#,
+            rt = self.rt,
+            dim = self.lay.dim,
+            fixed = self.fixed_arrays("&self.c", "&self.flat"),
+        )
+    }
 
+    /// `tip_value`: Σ φ_j(L) q_j of a field, from its tip table.
+    fn tip_value_fn(&self) -> String {
+        let lay = self.lay;
+        let arms: Vec<String> = lay
+            .fields
+            .iter()
+            .enumerate()
+            .map(|(fi, (_, off, n))| {
+                format!(
+                    "{fi} => (0..{n}).map(|j| self.flat[{} + j] * q[{off} + j]).sum(),",
+                    lay.table_offset(lay.tip_tables[fi])
+                )
+            })
+            .collect();
+        format!(
+            r#"
     fn tip_value(&self, field: usize, q: &[f64]) -> f64 {{
         if q.len() != {dim} {{
             return f64::NAN;
         }}
         match field {{
-            {tip_arms}
+            {arms}
             _ => f64::NAN,
         }}
     }}
+"#,
+            dim = lay.dim,
+            arms = arms.join("\n"),
+        )
+    }
 
+    /// The trait's accessors: description, constant-mass flag, group costs, parameters.
+    fn accessor_fns(&self) -> String {
+        let rt = self.rt;
+        format!(
+            r#"
     fn description(&self) -> &{rt}::model::ModelDescription {{
         &self.desc
     }}
@@ -1001,24 +1129,42 @@ impl {rt}::model::Model for {name} {{
     fn parameters(&self) -> &[f64] {{
         &self.p
     }}
+"#
+        )
+    }
 
+    fn mass_fn(&self, mass: &MassBodies) -> String {
+        let (rt, lay) = (self.rt, self.lay);
+        format!(
+            r#"
     fn mass(&self, q: &[f64], on: u64, m: &mut [f64]) -> Result<(), {rt}::model::ModelError> {{
         {rt}::model::check_len("q", q.len(), {dim})?;
         {rt}::model::check_len("mass matrix", m.len(), {dim2})?;
         let q: &[f64; {dim}] = {rt}::model::fixed("q", q)?;
         let m: &mut [f64; {dim2}] = {rt}::model::fixed_mut("mass matrix", m)?;
-        let c: &[f64; {ncoef}] = {rt}::model::fixed("coefficients", &self.c)?;
-        let tb: &[f64; {nflat}] = {rt}::model::fixed("tables", &self.flat)?;
+        {fixed}
         if on & {const_mask:#x} == {const_mask:#x} {{
             m.copy_from_slice(&self.m0);
         }} else {{
             m.copy_from_slice(&self.m_base);
             Self::add_switched(&self.m_switched, on, m);
         }}
-        {mass_body}
+        {body}
         Ok(())
     }}
+"#,
+            dim = lay.dim,
+            dim2 = lay.dim * lay.dim,
+            fixed = self.fixed_arrays("&self.c", "&self.flat"),
+            const_mask = mass.constant_mask,
+            body = mass.varying,
+        )
+    }
 
+    fn forces_fn(&self, body: &str) -> String {
+        let (rt, lay) = (self.rt, self.lay);
+        format!(
+            r#"
     fn forces(&self, t: f64, q: &[f64], u: &[f64], inputs: &[f64], frac: &[f64], on: u64, f: &mut [f64]) -> Result<(), {rt}::model::ModelError> {{
         {rt}::model::check_len("q", q.len(), {dim})?;
         {rt}::model::check_len("u", u.len(), {dim})?;
@@ -1029,21 +1175,74 @@ impl {rt}::model::Model for {name} {{
         let u: &[f64; {dim}] = {rt}::model::fixed("u", u)?;
         let frac: &[f64; {dim}] = {rt}::model::fixed("frac", frac)?;
         let f: &mut [f64; {dim}] = {rt}::model::fixed_mut("f", f)?;
-        let c: &[f64; {ncoef}] = {rt}::model::fixed("coefficients", &self.c)?;
-        let tb: &[f64; {nflat}] = {rt}::model::fixed("tables", &self.flat)?;
+        {fixed}
         for x in f.iter_mut() {{
             *x = 0.0;
         }}
-        {force_body}
+        {body}
         Ok(())
     }}
+"#,
+            dim = lay.dim,
+            ninputs = lay.inputs.len(),
+            fixed = self.fixed_arrays("&self.c", "&self.flat"),
+        )
+    }
+
+    /// `impl Model`: the functions in the order the runtime's trait lists them.
+    fn model_impl(
+        &self,
+        mass: &MassBodies,
+        forces: &str,
+        jacobians: &str,
+        potential: Option<&str>,
+    ) -> String {
+        format!(
+            r#"
+#[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, non_snake_case, unused_parens)]
+impl {rt}::model::Model for {name} {{
+{jacobians}
+{potential}
+{tip}
+{accessors}
+{mass}
+{forces}
 }}
 "#,
-        dim = lay.dim,
-        dim2 = lay.dim * lay.dim,
-        ninputs = lay.inputs.len(),
-        ncoef = lay.terms.len(),
-        nflat = lay.flat_len(),
-    );
-    Ok(s)
+            rt = self.rt,
+            name = self.name,
+            jacobians = self.force_jacobians_fn(jacobians),
+            potential = potential
+                .map(|b| self.potential_energy_fn(b))
+                .unwrap_or_default(),
+            tip = self.tip_value_fn(),
+            accessors = self.accessor_fns(),
+            mass = self.mass_fn(mass),
+            forces = self.forces_fn(forces),
+        )
+    }
+}
+
+/// A parameter's spec value (0 for a symbol that is not a parameter).
+fn parameter_default(kind: &SymKind) -> f64 {
+    match kind {
+        SymKind::Parameter { value } => coef_f64(value),
+        _ => 0.0,
+    }
+}
+
+/// A position-only term with a sine or cosine: its potential has no closed form here.
+fn is_static_trigonometric(t: &LaidTerm) -> bool {
+    t.time
+        .iter()
+        .any(|f| matches!(f, TimeFactor::Sin(_) | TimeFactor::Cos(_)))
+        && t.time.iter().all(|f| {
+            !matches!(
+                f,
+                TimeFactor::Mode { dt: 1.., .. }
+                    | TimeFactor::Coord { dt: 1.., .. }
+                    | TimeFactor::Input { .. }
+                    | TimeFactor::Frac { .. }
+            )
+        })
 }

@@ -431,13 +431,13 @@ fn cmd_effects(scene: &str, basis: Basis) -> Result<(), Failure> {
         "effects of {}: timing the right-hand side, then one run per effect that is on",
         scene.name
     );
-    let study = driver::effects::study_effects(&scene, &options)?;
-    let table = driver::effects::render_markdown(&study);
+    let study = driver::effect_study::study_effects(&scene, &options)?;
+    let table = driver::effect_study::render_markdown(&study);
     print!("{table}");
     let path = study.dir.join("effects.md");
     std::fs::write(&path, &table)
         .map_err(|e| Failure(format!("error: {}: {e}", path.display())))?;
-    let plot = driver::effects::write_plot(&study)?;
+    let plot = driver::effect_study::write_plot(&study)?;
     println!("\n(written to {} and {})", path.display(), plot.display());
     Ok(())
 }

@@ -13,7 +13,8 @@ pub enum Constraint {
     Any,
 }
 
-#[derive(Clone, Debug)]
+/// A parameter of a generated model, as the model, the registry and the scene layer see it.
+#[derive(Clone, Debug, PartialEq)]
 pub struct ParameterDesc {
     pub name: &'static str,
     pub default: f64,
@@ -231,6 +232,28 @@ pub enum ModelError {
     Modes(#[from] ModesError),
 }
 
+/// Where the forces are evaluated: time, coordinates q, rates u, the inputs, `frac` =
+/// D^alpha q (the runtime's fractional operator; the velocities for Kelvin-Voigt
+/// damping), and `effects`, the bit mask of the effects to evaluate (bit k = effect k of
+/// the description). One struct, so that every caller names what it passes.
+#[derive(Clone, Copy, Debug)]
+pub struct Point<'a> {
+    pub t: f64,
+    pub q: &'a [f64],
+    pub u: &'a [f64],
+    pub inputs: &'a [f64],
+    pub frac: &'a [f64],
+    pub effects: u64,
+}
+
+/// The outputs of [`Model::force_jacobians`], each row-major `dim x dim`.
+#[derive(Debug)]
+pub struct Jacobians<'a> {
+    pub dfdq: &'a mut [f64],
+    pub dfdu: &'a mut [f64],
+    pub dfdfrac: &'a mut [f64],
+}
+
 /// A compiled model: M(q) u' = f(t, q, u, inputs, D^alpha q), with u = q'.
 pub trait Model: Send + Sync {
     fn description(&self) -> &ModelDescription;
@@ -247,20 +270,8 @@ pub trait Model: Send + Sync {
     /// must remove the payload's rotary inertia from M too, not only its forces.
     fn mass(&self, q: &[f64], effects: u64, m: &mut [f64]) -> Result<(), ModelError>;
 
-    /// The generalized forces. `frac` holds D^alpha of the coordinates (the runtime's
-    /// fractional operator; the velocities for Kelvin-Voigt damping); `effects` is the bit
-    /// mask of the effects to evaluate (bit k = effect k of the description).
-    #[allow(clippy::too_many_arguments)]
-    fn forces(
-        &self,
-        t: f64,
-        q: &[f64],
-        u: &[f64],
-        inputs: &[f64],
-        frac: &[f64],
-        effects: u64,
-        f: &mut [f64],
-    ) -> Result<(), ModelError>;
+    /// The generalized forces at `at` (see [`Point`]), into `f`.
+    fn forces(&self, at: &Point, f: &mut [f64]) -> Result<(), ModelError>;
 
     /// The parameter values the model was built with.
     fn parameters(&self) -> &[f64];
@@ -298,22 +309,10 @@ pub trait Model: Send + Sync {
     }
 
     /// Analytic Jacobians of the forces, df/dq, df/du and df/d(frac) (row-major
-    /// `dim x dim`), at the same arguments as [`Model::forces`]; `None` if the model has
+    /// `dim x dim`), at the same point as [`Model::forces`]; `None` if the model has
     /// none. The forces are linear in `frac` (the internal damping's structured form), so
     /// the runtime composes df/d(frac) with its fractional operator's weights.
-    #[allow(clippy::too_many_arguments)]
-    fn force_jacobians(
-        &self,
-        _t: f64,
-        _q: &[f64],
-        _u: &[f64],
-        _inputs: &[f64],
-        _frac: &[f64],
-        _effects: u64,
-        _dfdq: &mut [f64],
-        _dfdu: &mut [f64],
-        _dfdfrac: &mut [f64],
-    ) -> Option<Result<(), ModelError>> {
+    fn force_jacobians(&self, _at: &Point, _jac: Jacobians) -> Option<Result<(), ModelError>> {
         None
     }
 
@@ -413,7 +412,15 @@ pub fn line_integral_potential<M: Model + ?Sized>(
         for (x, y) in qs.iter_mut().zip(q) {
             *x = s * y;
         }
-        model.forces(0.0, &qs, &zero, &inputs, &zero, effects, &mut f)?;
+        let at = Point {
+            t: 0.0,
+            q: &qs,
+            u: &zero,
+            inputs: &inputs,
+            frac: &zero,
+            effects,
+        };
+        model.forces(&at, &mut f)?;
         v -= 0.5 * w * f.iter().zip(q).map(|(a, b)| a * b).sum::<f64>();
     }
     Ok(v)

@@ -101,8 +101,7 @@ fn expand(args: &Args, item: &ItemStruct) -> syn::Result<proc_macro2::TokenStrea
         r.strip_prefix("error: ").map(str::to_string).unwrap_or(r)
     };
     let dv = model_gen::derive(&source).map_err(|d| fail(rendered(&d)))?;
-    let mm = model_gen::codegen::discretize::discretize(&dv)
-        .map_err(|d| fail(format!("{shown}: {}", d.message)))?;
+    let mm = model_gen::codegen::discretize::discretize(&dv).map_err(|d| fail(rendered(&[d])))?;
     // A mode count for a name that is not a field with modes: point at the name.
     let fields: Vec<&str> = mm.fields.iter().map(|f| dv.model.name(*f)).collect();
     for (f, _) in &args.modes {
@@ -126,7 +125,7 @@ fn expand(args: &Args, item: &ItemStruct) -> syn::Result<proc_macro2::TokenStrea
         &item.ident.to_string(),
         Some(&abs.to_string_lossy()),
     )
-    .map_err(|d| fail(format!("{shown}: {}", d.message)))?;
+    .map_err(|d| fail(rendered(&[d])))?;
     let mut file: syn::File = syn::parse_str(&code).map_err(|e| {
         fail(format!(
             "internal error: generated code does not parse: {e}"
@@ -153,6 +152,70 @@ fn keep_user_attributes(file: &mut syn::File, item: &ItemStruct) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `expand` of `source` written to a spec file, with `modes`; the error's message.
+    fn expand_error(name: &str, source: &str, modes: proc_macro2::TokenStream) -> String {
+        let dir = std::env::temp_dir().join(format!("model-derive-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(name);
+        std::fs::write(&path, source).unwrap();
+        let spec = path.to_string_lossy().to_string();
+        let args: Args = syn::parse_quote!(spec = #spec, #modes);
+        let item: ItemStruct = syn::parse_quote!(
+            pub struct Bad;
+        );
+        match expand(&args, &item) {
+            Ok(_) => panic!("{name} expands"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    /// 1-based line and column of the first `needle` in `source`.
+    fn at(source: &str, needle: &str) -> (usize, usize) {
+        let k = source.find(needle).expect("needle in the spec");
+        let line = source[..k].matches('\n').count() + 1;
+        let col = source[..k].rsplit('\n').next().unwrap().chars().count() + 1;
+        (line, col)
+    }
+
+    /// A discretize-stage error reaches the compiler located at the spec: the weak form
+    /// cannot project a term whose time derivative is not that of its field (as in
+    /// model-gen's bad_input), and the message points at the field's declaration.
+    #[test]
+    fn discretize_error_points_at_the_spec() {
+        let arm = std::fs::read_to_string("../specs/flexible_arm.kane").unwrap();
+        assert_eq!(arm.matches("derivative time -1").count(), 1);
+        let bad = arm.replacen("derivative time -1", "derivative time 0", 1);
+        let e = expand_error("discretize.kane", &bad, quote!(modes(v = 2, w = 2)));
+        assert!(e.contains("discretize.kane:"), "{e}");
+        assert!(e.contains('^'), "a caret under the spec text:\n{e}");
+    }
+
+    /// An emit-stage error (a rotation angle that is not linear in the coordinates has no
+    /// analytic Jacobian here) is located at the equation's coordinate, not at 1:1.
+    #[test]
+    fn emit_error_points_at_the_spec() {
+        let pendulum = std::fs::read_to_string("../specs/rigid_double_pendulum.kane").unwrap();
+        let start = pendulum.find("partials {").unwrap();
+        let end = start + pendulum[start..].find("\n}\n").unwrap() + 3;
+        let bad = format!("{}{}", &pendulum[..start], &pendulum[end..]).replacen(
+            "rotate theta2 about 3",
+            "rotate theta2*theta2 about 3",
+            1,
+        );
+        let e = expand_error("emit.kane", &bad, quote!());
+        assert!(
+            e.contains("only sines and cosines of linear combinations"),
+            "{e}"
+        );
+        let located = ["coordinate theta1", "coordinate theta2"]
+            .iter()
+            .any(|decl| {
+                let (line, _) = at(&bad, decl);
+                e.contains(&format!("emit.kane:{line}:"))
+            });
+        assert!(located, "at a coordinate's declaration:\n{e}");
+    }
 
     /// The struct a spec expands to keeps the doc comment, an attribute and `pub(crate)`.
     #[test]

@@ -220,26 +220,27 @@ impl Model for InterpretedModel {
         Ok(())
     }
 
-    fn forces(
-        &self,
-        _t: f64,
-        q: &[f64],
-        u: &[f64],
-        inputs: &[f64],
-        frac: &[f64],
-        effects: u64,
-        f: &mut [f64],
-    ) -> Result<(), ModelError> {
-        let r = interpret_forces(
-            &self.lay,
-            &self.params,
-            &self.tables,
-            &self.model,
+    fn forces(&self, at: &model_runtime::model::Point, f: &mut [f64]) -> Result<(), ModelError> {
+        let model_runtime::model::Point {
+            t: _t,
             q,
             u,
             inputs,
             frac,
             effects,
+        } = *at;
+        let r = interpret_forces(
+            &self.lay,
+            &self.params,
+            &self.tables,
+            &self.model,
+            &model_gen::codegen::interpret::State {
+                q,
+                u,
+                inputs,
+                frac,
+                on: effects,
+            },
         );
         f.copy_from_slice(&r);
         Ok(())
@@ -263,11 +264,13 @@ impl Model for InterpretedModel {
                 &self.params,
                 &self.tables,
                 &self.model,
-                q,
-                &zero,
-                &vec![0.0; self.desc.inputs.len()],
-                &zero,
-                effects,
+                &model_gen::codegen::interpret::State {
+                    q,
+                    u: &zero,
+                    inputs: &vec![0.0; self.desc.inputs.len()],
+                    frac: &zero,
+                    on: effects,
+                },
             );
             v -= q.iter().zip(&f).map(|(a, b)| a * b).sum::<f64>() / (*k as f64 + 1.0);
         }

@@ -292,7 +292,19 @@ pub fn rhs_cost(model: &dyn Model, q: &[f64], u: &[f64], min_s: f64) -> Result<f
     while calls < 3 || start.elapsed().as_secs_f64() < min_s {
         model
             .mass(q, all, &mut m)
-            .and_then(|()| model.forces(0.0, q, u, &inputs, u, all, &mut f))
+            .and_then(|()| {
+                model.forces(
+                    &model_runtime::model::Point {
+                        t: 0.0,
+                        q,
+                        u,
+                        inputs: &inputs,
+                        frac: u,
+                        effects: all,
+                    },
+                    &mut f,
+                )
+            })
             .map_err(|e| PreviewError::Model(e.to_string()))?;
         calls += 1;
     }

@@ -1,7 +1,7 @@
 //! model-runtime: what the generated models run on.
 
 // Generated models name their runtime `::model_runtime`; this makes that path resolve
-// inside the crate too, for the model the unit tests compile (driver/effects.rs).
+// inside the crate too, for the model the unit tests compile (driver/effect_study.rs).
 #[cfg(test)]
 extern crate self as model_runtime;
 

@@ -1,5 +1,7 @@
 //! Linearization of a model about an operating point: reduced mass, stiffness and damping
-//! matrices, the first-order state space, and natural frequencies.
+//! matrices, the first-order state space, and natural frequencies. The one linearizer:
+//! the tests call it on models, the driver (`flexarm modes`, `linearize`, the preflight
+//! and the validity monitor) on a scene's initial state through `driver::linearize`.
 //!
 //! M(q) u' = f(t, q, u, inputs, D^α q) is linearized about (q₀, u₀) in which some
 //! coordinates are *prescribed*: held at their operating value (u₀ = 0) or driven at the
@@ -11,7 +13,14 @@
 //! equilibrium, prescribed ones by their constant rate), so ∂M/∂q · u' drops out and only
 //! M_ff enters. A spinning coordinate advances in time, so the linear system is
 //! time-invariant only if f_f does not depend on its position: that is checked, and a model
-//! where it does (a periodic operating point) is refused rather than silently frozen.
+//! where it does (a periodic operating point) is refused rather than silently frozen,
+//! unless [`LinearizeOptions::frozen_time`] asks for the linearization at that instant.
+//!
+//! At a point that is not an equilibrium (a scene's initial state with a drive
+//! accelerating) the accelerations q̈₀ are given in [`LinearizeOptions::accelerations`];
+//! the stiffness then gains (∂M/∂q) q̈₀, by central differences of M (M is a low-degree
+//! polynomial in q, so they are exact to round-off):
+//! M δq̈ = (∂f/∂q − (∂M/∂q) q̈₀) δq + ∂f/∂q̇ δq̇ + ∂f/∂inputs δinputs.
 //!
 //! With a spinning coordinate the free coordinates are not at rest where they were at rest
 //! without spin (with gravity on, the deflection under gravity changes with the centrifugal
@@ -86,6 +95,12 @@ pub struct LinearizeOptions {
     /// Newton stops when the step is below this times max(|q_f|∞, 1).
     pub newton_tolerance: f64,
     pub max_newton_iterations: usize,
+    /// q̈ of every coordinate at the operating point; empty for zero (an equilibrium,
+    /// constant rates). Not with `solve_equilibrium`.
+    pub accelerations: Vec<f64>,
+    /// Linearize at `t` even where the free forces depend on a moving prescribed
+    /// coordinate (a drive's instant), instead of refusing the point as not steady.
+    pub frozen_time: bool,
 }
 
 impl Default for LinearizeOptions {
@@ -98,6 +113,8 @@ impl Default for LinearizeOptions {
             relative_step: f64::EPSILON.cbrt(),
             newton_tolerance: 1e-13,
             max_newton_iterations: 50,
+            accelerations: Vec::new(),
+            frozen_time: false,
         }
     }
 }
@@ -364,8 +381,17 @@ impl Eval<'_> {
             FractionalArgument::Zero => &self.zeros[..],
             FractionalArgument::Velocity => u,
         };
-        self.model
-            .forces(self.t, q, u, inputs, frac, self.effects, f)?;
+        self.model.forces(
+            &crate::model::Point {
+                t: self.t,
+                q,
+                u,
+                inputs,
+                frac,
+                effects: self.effects,
+            },
+            f,
+        )?;
         check_finite_output("force", column, f)
     }
 }
@@ -417,7 +443,19 @@ fn jacobians(
             FractionalArgument::Velocity => u.to_vec(),
         };
         if let Some(r) = ev.model.force_jacobians(
-            ev.t, q, u, inputs, &frac, ev.effects, &mut dq, &mut du, &mut dfr,
+            &crate::model::Point {
+                t: ev.t,
+                q,
+                u,
+                inputs,
+                frac: &frac,
+                effects: ev.effects,
+            },
+            crate::model::Jacobians {
+                dfdq: &mut dq,
+                dfdu: &mut du,
+                dfdfrac: &mut dfr,
+            },
         ) {
             r?;
             check_finite_output("analytic df/dq", "q", &dq)?;
@@ -534,8 +572,23 @@ fn check_inputs(
             });
         }
     }
+    if !opts.accelerations.is_empty() && opts.accelerations.len() != n {
+        return Err(LinearizeError::Dimension {
+            what: "operating point accelerations",
+            expected: n,
+            got: opts.accelerations.len(),
+        });
+    }
+    if opts.solve_equilibrium && opts.accelerations.iter().any(|a| *a != 0.0) {
+        return Err(LinearizeError::BadOption {
+            name: "accelerations",
+            value: opts.accelerations.iter().fold(0.0, |m, a| a.abs().max(m)),
+            why: "an equilibrium has none (set solve_equilibrium = false)",
+        });
+    }
     check_finite("operating point q", &op.q)?;
     check_finite("operating point u", &op.u)?;
+    check_finite("operating point accelerations", &opts.accelerations)?;
     check_finite("operating point inputs", &op.inputs)?;
     if !op.t.is_finite() {
         return Err(LinearizeError::NonFinite {
@@ -645,6 +698,38 @@ fn solve_equilibrium(
     })
 }
 
+/// (∂M/∂q_j) a over the free rows and columns, by central differences of M.
+fn mass_derivative_times(
+    model: &dyn Model,
+    q: &[f64],
+    effects: u64,
+    a: &[f64],
+    free: &[usize],
+) -> Result<DMatrix<f64>, LinearizeError> {
+    let n = q.len();
+    let mut out = DMatrix::zeros(free.len(), free.len());
+    let mut m = vec![0.0; n * n];
+    let mut qs = q.to_vec();
+    for (col, &j) in free.iter().enumerate() {
+        let h = step(q[j], 1e-5);
+        for s in [1.0, -1.0] {
+            qs[j] = q[j] + s * h;
+            model.mass(&qs, effects, &mut m)?;
+            check_finite_output("mass entry", "q", &m)?;
+            for (row, &i) in free.iter().enumerate() {
+                let ma: f64 = m[i * n..(i + 1) * n]
+                    .iter()
+                    .zip(a)
+                    .map(|(x, y)| x * y)
+                    .sum();
+                out[(row, col)] += s * ma / (2.0 * h);
+            }
+        }
+        qs[j] = q[j];
+    }
+    Ok(out)
+}
+
 /// Linearize `model` about `op` with the coordinates in `opts.prescribed` prescribed.
 pub fn linearize(
     model: &dyn Model,
@@ -675,13 +760,16 @@ pub fn linearize(
     }
 
     let (dfdq, dfdu, jacobian_source) = jacobians(&ev, &q, &u, &op.inputs, opts)?;
-    let stiffness = -submatrix(&dfdq, &free, &free);
+    let mut stiffness = -submatrix(&dfdq, &free, &free);
+    if opts.accelerations.iter().any(|a| *a != 0.0) {
+        stiffness += mass_derivative_times(model, &q, op.effects, &opts.accelerations, &free)?;
+    }
     let damping = -submatrix(&dfdu, &free, &free);
 
     // A spinning coordinate moves: the reduced system is steady only if f_f ignores it.
     let k_scale = stiffness.amax().max(f64::MIN_POSITIVE);
     for &p in &opts.prescribed {
-        if u[p] != 0.0 {
+        if u[p] != 0.0 && !opts.frozen_time {
             let dependence = free.iter().map(|&i| dfdq[(i, p)].abs()).fold(0.0, f64::max) / k_scale;
             if dependence > 1e-6 {
                 return Err(LinearizeError::NotSteady {
@@ -812,16 +900,15 @@ mod tests {
             }
             Ok(())
         }
-        fn forces(
-            &self,
-            _t: f64,
-            q: &[f64],
-            u: &[f64],
-            inputs: &[f64],
-            frac: &[f64],
-            _effects: u64,
-            f: &mut [f64],
-        ) -> Result<(), ModelError> {
+        fn forces(&self, at: &crate::model::Point, f: &mut [f64]) -> Result<(), ModelError> {
+            let crate::model::Point {
+                t: _t,
+                q,
+                u,
+                inputs,
+                frac,
+                effects: _effects,
+            } = *at;
             let q = DVector::from_column_slice(q);
             let u = DVector::from_column_slice(u);
             let fr = DVector::from_column_slice(frac);
@@ -838,16 +925,22 @@ mod tests {
         }
         fn force_jacobians(
             &self,
-            _t: f64,
-            _q: &[f64],
-            _u: &[f64],
-            _inputs: &[f64],
-            _frac: &[f64],
-            _effects: u64,
-            dfdq: &mut [f64],
-            dfdu: &mut [f64],
-            dfdfrac: &mut [f64],
+            at: &crate::model::Point,
+            jac: crate::model::Jacobians,
         ) -> Option<Result<(), ModelError>> {
+            let crate::model::Point {
+                t: _t,
+                q: _q,
+                u: _u,
+                inputs: _inputs,
+                frac: _frac,
+                effects: _effects,
+            } = *at;
+            let crate::model::Jacobians {
+                dfdq,
+                dfdu,
+                dfdfrac,
+            } = jac;
             if !self.analytic {
                 return None;
             }
@@ -893,16 +986,15 @@ mod tests {
             m.copy_from_slice(&[i + mass * q[1] * q[1], 0.0, 0.0, mass]);
             Ok(())
         }
-        fn forces(
-            &self,
-            _t: f64,
-            q: &[f64],
-            u: &[f64],
-            inputs: &[f64],
-            _frac: &[f64],
-            _effects: u64,
-            f: &mut [f64],
-        ) -> Result<(), ModelError> {
+        fn forces(&self, at: &crate::model::Point, f: &mut [f64]) -> Result<(), ModelError> {
+            let crate::model::Point {
+                t: _t,
+                q,
+                u,
+                inputs,
+                frac: _frac,
+                effects: _effects,
+            } = *at;
             let [_, m, k, k3, r0, g] = self.p;
             let (th, r) = (q[0], q[1]);
             let (thd, rd) = (u[0], u[1]);
@@ -1085,6 +1177,47 @@ mod tests {
         // Held fixed (rate 0), the same point is fine: gravity is then a constant load.
         let fixed = linearize(&bead, &op(&[0.3, 0.5], &[0.0, 0.0], &[0.0]), &opts);
         assert!(fixed.is_ok());
+    }
+
+    #[test]
+    fn accelerating_point_adds_the_mass_derivative_and_frozen_time_accepts_a_drive() {
+        // M = diag(I + m r², m): (∂M/∂q_j) a has the single entry ∂(M a)_θ/∂r = 2 m r a_θ.
+        let bead = Bead::new(9.81);
+        let [_, m, ..] = bead.p;
+        let (r, a_theta) = (0.6, 3.0);
+        let at = |accelerations: Vec<f64>| LinearizeOptions {
+            solve_equilibrium: false,
+            accelerations,
+            ..Default::default()
+        };
+        let point = op(&[0.2, r], &[0.0, 0.0], &[0.0]);
+        let still = linearize(&bead, &point, &at(Vec::new())).unwrap();
+        let moving = linearize(&bead, &point, &at(vec![a_theta, -1.5])).unwrap();
+        let gained = &moving.stiffness - &still.stiffness;
+        let want = 2.0 * m * r * a_theta;
+        assert!(rel(gained[(0, 1)], want) < 1e-9, "{gained}");
+        for (i, j) in [(0, 0), (1, 0), (1, 1)] {
+            assert!(gained[(i, j)].abs() < 1e-9 * want, "{gained}");
+        }
+        // The drive's instant: refused as periodic unless asked for at that time.
+        let spun = op(&[0.0, 0.5], &[4.0, 0.0], &[0.0]);
+        let frozen = LinearizeOptions {
+            prescribed: vec![0],
+            frozen_time: true,
+            ..at(Vec::new())
+        };
+        assert!(linearize(&bead, &spun, &frozen).is_ok());
+        let equilibrium_with_acceleration = LinearizeOptions {
+            solve_equilibrium: true,
+            ..at(vec![1.0, 0.0])
+        };
+        assert!(matches!(
+            linearize(&bead, &point, &equilibrium_with_acceleration),
+            Err(LinearizeError::BadOption {
+                name: "accelerations",
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -11,7 +11,7 @@ use std::sync::OnceLock;
 pub use model_core::catalog::{Builder, CompiledModel, CompiledVariant};
 
 use crate::model::{self as m, Basis, Model};
-use crate::scene::{self, CoordInfo, CoordKind, ModelInfo, ParamInfo, Variant};
+use crate::scene::{self, CoordInfo, CoordKind, ModelInfo, Variant};
 
 static INSTALLED: OnceLock<&'static [CompiledModel]> = OnceLock::new();
 
@@ -113,24 +113,7 @@ pub fn describe(name: &str, desc: &m::ModelDescription, variants: Vec<Variant>) 
     ModelInfo {
         name: name.to_string(),
         variants,
-        parameters: desc
-            .parameters
-            .iter()
-            .map(|p| ParamInfo {
-                name: p.name.to_string(),
-                default: p.default,
-                // The scene layer has no (0, 1] rule; the model checks the upper bound
-                // when it is built and the driver reports it by name.
-                constraint: match p.constraint {
-                    m::Constraint::Positive | m::Constraint::UnitInterval => {
-                        scene::Constraint::Positive
-                    }
-                    m::Constraint::NonNegative => scene::Constraint::NonNegative,
-                    m::Constraint::Any => scene::Constraint::Any,
-                },
-                doc: p.doc.to_string(),
-            })
-            .collect(),
+        parameters: desc.parameters.clone(),
         coordinates: desc
             .coordinates
             .iter()

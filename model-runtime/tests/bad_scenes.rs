@@ -353,9 +353,19 @@ fn a_new_run_replaces_the_old_plots() {
 #[test]
 fn driver_errors_render_located() {
     model_runtime::registry::install(models::MODELS);
-    // DriverError::Scene renders like a parse error (message, arrow, caret).
+    // The model's constraint reaches the scene layer unchanged (one description type):
+    // α's (0, 1] is checked where the scene is parsed, located, not first by the model.
     let dir = tmp("render");
     let text = scene("[parameters]\nalpha = 1.5\n", &dir);
+    let e = driver::parse(&text, "r.toml").expect_err("alpha = 1.5 is refused");
+    let r = e.render();
+    assert!(r.contains("--> r.toml:") && r.contains('^'), "{r}");
+    assert!(
+        r.contains("parameters.alpha") && r.contains("in (0, 1]"),
+        "{r}"
+    );
+    // DriverError::Scene (here the preflight's) renders like a parse error.
+    let text = scene("duration = 1e308\n", &dir);
     let s = driver::parse(&text, "r.toml").expect("parses");
     match driver::run_scene(&s, &RunOptions::default()) {
         Err(e @ DriverError::Scene(_)) => {

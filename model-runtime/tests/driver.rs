@@ -524,7 +524,17 @@ fn linearization_matches_differences_of_the_equations() {
         model.mass(&q, plan.effects, &mut m).unwrap();
         let mut f = vec![0.0; n];
         model
-            .forces(0.0, &q, &u, inputs, &u, plan.effects, &mut f)
+            .forces(
+                &model_runtime::model::Point {
+                    t: 0.0,
+                    q: &q,
+                    u: &u,
+                    inputs,
+                    frac: &u,
+                    effects: plan.effects,
+                },
+                &mut f,
+            )
             .unwrap();
         let mm = nalgebra::DMatrix::from_fn(nf, nf, |r, c| m[plan.free[r] * n + plan.free[c]]);
         let ff = nalgebra::DVector::from_fn(nf, |r, _| f[plan.free[r]]);

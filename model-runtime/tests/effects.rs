@@ -84,14 +84,44 @@ fn an_effect_off_equals_its_parameters_zeroed() {
             let t = rng.next().abs();
             let mut f_off = vec![0.0; n];
             let mut f_zero = vec![0.0; n];
-            full.forces(t, &q, &u, &inputs, &frac, all & !bit, &mut f_off)
-                .expect("forces");
+            full.forces(
+                &model_runtime::model::Point {
+                    t,
+                    q: &q,
+                    u: &u,
+                    inputs: &inputs,
+                    frac: &frac,
+                    effects: all & !bit,
+                },
+                &mut f_off,
+            )
+            .expect("forces");
             reduced
-                .forces(t, &q, &u, &inputs, &frac, all, &mut f_zero)
+                .forces(
+                    &model_runtime::model::Point {
+                        t,
+                        q: &q,
+                        u: &u,
+                        inputs: &inputs,
+                        frac: &frac,
+                        effects: all,
+                    },
+                    &mut f_zero,
+                )
                 .expect("forces");
             let mut f_on = vec![0.0; n];
-            full.forces(t, &q, &u, &inputs, &frac, all, &mut f_on)
-                .expect("forces");
+            full.forces(
+                &model_runtime::model::Point {
+                    t,
+                    q: &q,
+                    u: &u,
+                    inputs: &inputs,
+                    frac: &frac,
+                    effects: all,
+                },
+                &mut f_on,
+            )
+            .expect("forces");
             let scale = f_on.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
             let diff = f_off
                 .iter()
@@ -365,7 +395,7 @@ fn planar_scene_is_the_full_model_without_vertical_motion() {
 
 #[test]
 fn effects_study_reports_what_each_effect_changes() {
-    use model_runtime::driver::effects::{render_markdown, study_effects, Outcome};
+    use model_runtime::driver::effect_study::{render_markdown, study_effects, Outcome};
     let tmp = tempfile::tempdir().unwrap();
     let mut s = example("spinup", tmp.path());
     s.duration = 12.0;
@@ -414,7 +444,7 @@ fn effects_study_reports_what_each_effect_changes() {
     }
     assert!(row("stiffening").ops_saved.unwrap() > 0);
     assert!(study.scene_ops < study.all_ops && study.baseline_ops < study.scene_ops);
-    let plot = model_runtime::driver::effects::write_plot(&study).expect("plot");
+    let plot = model_runtime::driver::effect_study::write_plot(&study).expect("plot");
     let svg = std::fs::read_to_string(&plot).expect("plot written");
     assert!(
         roxmltree::Document::parse(&svg).is_ok(),

@@ -272,7 +272,8 @@ fn modal_damping_ratio_matches_the_fractional_oscillator_pole() {
         Basis::Eigenfunctions,
     )
     .expect("linearization");
-    let (m, k, c) = (&lin.mass, &lin.stiffness, &lin.velocity_jacobian);
+    let (m, k) = (&lin.mass, &lin.stiffness);
+    let c = &lin.velocity_jacobian();
     assert_eq!(m.nrows(), 4, "unknowns v1..v4");
     let defect = (c + k * kappa_kv).norm() / (k * kappa_kv).norm();
     println!("‖∂f/∂q̇ + κK‖ / ‖κK‖ = {defect:.2e}");

@@ -157,7 +157,17 @@ fn rhs(
 ) -> bool {
     if model.mass(&c.q, c.mask, m.as_flattened_mut()).is_err()
         || model
-            .forces(0.0, &c.q, &c.u, inputs, &c.u, c.mask, f)
+            .forces(
+                &model_runtime::model::Point {
+                    t: 0.0,
+                    q: &c.q,
+                    u: &c.u,
+                    inputs,
+                    frac: &c.u,
+                    effects: c.mask,
+                },
+                f,
+            )
             .is_err()
     {
         return false;
@@ -222,12 +232,14 @@ fn bench(cr: &mut Criterion) {
             |b| {
                 b.iter(|| {
                     model.forces(
-                        0.0,
-                        black_box(&c.q),
-                        black_box(&c.u),
-                        &inputs,
-                        &c.u,
-                        c.mask,
+                        &model_runtime::model::Point {
+                            t: 0.0,
+                            q: black_box(&c.q),
+                            u: black_box(&c.u),
+                            inputs: &inputs,
+                            frac: &c.u,
+                            effects: c.mask,
+                        },
                         &mut f,
                     )
                 })

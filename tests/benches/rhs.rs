@@ -230,7 +230,17 @@ fn rhs<const D: usize>(
 ) -> bool {
     model.mass(&s.q, s.effects, m.as_flattened_mut()).is_ok()
         && model
-            .forces(0.0, &s.q, &s.u, &s.inputs, &s.frac, s.effects, a)
+            .forces(
+                &model_runtime::model::Point {
+                    t: 0.0,
+                    q: &s.q,
+                    u: &s.u,
+                    inputs: &s.inputs,
+                    frac: &s.frac,
+                    effects: s.effects,
+                },
+                a,
+            )
             .is_ok()
         && ldlt_solve(m, a)
 }
@@ -243,7 +253,17 @@ fn bench_model<const D: usize, const B: usize>(c: &mut Criterion, n: usize, mode
         .mass(&s.q, s.effects, m0.as_flattened_mut())
         .expect("mass");
     model
-        .forces(0.0, &s.q, &s.u, &s.inputs, &s.frac, s.effects, &mut f0)
+        .forces(
+            &model_runtime::model::Point {
+                t: 0.0,
+                q: &s.q,
+                u: &s.u,
+                inputs: &s.inputs,
+                frac: &s.frac,
+                effects: s.effects,
+            },
+            &mut f0,
+        )
         .expect("forces");
     let sm = SMatrix::<f64, D, D>::from_row_slice(m0.as_flattened());
     let asym = (sm - sm.transpose()).abs().max() / sm.abs().max();
@@ -290,12 +310,14 @@ fn bench_model<const D: usize, const B: usize>(c: &mut Criterion, n: usize, mode
     g.bench_function(BenchmarkId::new("forces", n), |b| {
         b.iter(|| {
             model.forces(
-                0.0,
-                black_box(&s.q),
-                black_box(&s.u),
-                &s.inputs,
-                &s.frac,
-                s.effects,
+                &model_runtime::model::Point {
+                    t: 0.0,
+                    q: black_box(&s.q),
+                    u: black_box(&s.u),
+                    inputs: &s.inputs,
+                    frac: &s.frac,
+                    effects: s.effects,
+                },
                 &mut f,
             )
         })
@@ -334,15 +356,19 @@ fn bench_model<const D: usize, const B: usize>(c: &mut Criterion, n: usize, mode
     g.bench_function(BenchmarkId::new("jacobian", n), |b| {
         b.iter(|| {
             model.force_jacobians(
-                0.0,
-                black_box(&s.q),
-                black_box(&s.u),
-                &s.inputs,
-                &s.frac,
-                s.effects,
-                &mut jq,
-                &mut ju,
-                &mut jf,
+                &model_runtime::model::Point {
+                    t: 0.0,
+                    q: black_box(&s.q),
+                    u: black_box(&s.u),
+                    inputs: &s.inputs,
+                    frac: &s.frac,
+                    effects: s.effects,
+                },
+                model_runtime::model::Jacobians {
+                    dfdq: &mut jq,
+                    dfdu: &mut ju,
+                    dfdfrac: &mut jf,
+                },
             )
         })
     });

@@ -1,7 +1,9 @@
 //! Spec errors surface as compile errors of `#[model]` (trybuild compile-fail tests in
 //! `tests/ui/`): a wrong partial velocity in the spec is reported at the spec's
-//! `file:line:col` with a caret under the offending entry; a mode count for a name that is
-//! not a field is rejected.
+//! `file:line:col` with a caret under the offending entry; so are an error of the
+//! discretize stage (a term the weak form cannot project) and one of the emit stage (a
+//! rotation angle not linear in the coordinates, located at its equation's coordinate);
+//! a mode count for a name that is not a field is rejected.
 //!
 //! `#[model(spec = ...)]` resolves the spec against `CARGO_MANIFEST_DIR`, which inside
 //! trybuild is trybuild's own project directory (`<target>/tests/trybuild/<crate>/`), not

@@ -57,9 +57,31 @@ fn check<M: Model>(make: impl Fn(&[f64]) -> M, modes: usize, tables: impl Fn(&M)
         m.mass(&q, on, &mut mg).expect("mass");
         let mi = interpret_mass(&lay, &p, &tb, &dv.model, &q, on);
         let mut fg = vec![0.0; n];
-        m.forces(0.3, &q, &u, &inputs, &frac, on, &mut fg)
-            .expect("forces");
-        let fi = interpret_forces(&lay, &p, &tb, &dv.model, &q, &u, &inputs, &frac, on);
+        m.forces(
+            &model_runtime::model::Point {
+                t: 0.3,
+                q: &q,
+                u: &u,
+                inputs: &inputs,
+                frac: &frac,
+                effects: on,
+            },
+            &mut fg,
+        )
+        .expect("forces");
+        let fi = interpret_forces(
+            &lay,
+            &p,
+            &tb,
+            &dv.model,
+            &model_gen::codegen::interpret::State {
+                q: &q,
+                u: &u,
+                inputs: &inputs,
+                frac: &frac,
+                on,
+            },
+        );
         let (em, ef) = (rel_err(&mg, &mi), rel_err(&fg, &fi));
         worst = (worst.0.max(em), worst.1.max(ef));
         assert!(em <= 1e-12, "N={modes} case {case}: mass differs by {em:e}");
@@ -117,13 +139,37 @@ fn analytic_jacobians_match_central_differences() {
     let inputs = [0.3, -0.2];
     let on = d.all_effects();
     let (mut jq, mut ju, mut jf) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
-    m.force_jacobians(0.0, &q, &u, &inputs, &frac, on, &mut jq, &mut ju, &mut jf)
-        .expect("has Jacobians")
-        .expect("evaluates");
+    m.force_jacobians(
+        &model_runtime::model::Point {
+            t: 0.0,
+            q: &q,
+            u: &u,
+            inputs: &inputs,
+            frac: &frac,
+            effects: on,
+        },
+        model_runtime::model::Jacobians {
+            dfdq: &mut jq,
+            dfdu: &mut ju,
+            dfdfrac: &mut jf,
+        },
+    )
+    .expect("has Jacobians")
+    .expect("evaluates");
     let f_at = |q: &[f64], u: &[f64], fr: &[f64]| {
         let mut f = vec![0.0; n];
-        m.forces(0.0, q, u, &inputs, fr, on, &mut f)
-            .expect("forces");
+        m.forces(
+            &model_runtime::model::Point {
+                t: 0.0,
+                q,
+                u,
+                inputs: &inputs,
+                frac: fr,
+                effects: on,
+            },
+            &mut f,
+        )
+        .expect("forces");
         f
     };
     let mut worst: f64 = 0.0;

@@ -113,11 +113,13 @@ impl Interpreted {
             &self.p,
             &self.tb,
             &self.dv.model,
-            q,
-            u,
-            &inputs,
-            u,
-            on,
+            &model_gen::codegen::interpret::State {
+                q,
+                u,
+                inputs: &inputs,
+                frac: u,
+                on,
+            },
         );
         (m, f)
     }

@@ -69,11 +69,13 @@ fn strong_form_boundary_terms_cancel() {
             &p,
             &tb,
             &dv.model,
-            &q,
-            &u,
-            &[0.2, 0.1],
-            &u,
-            d.all_effects(),
+            &model_gen::codegen::interpret::State {
+                q: &q,
+                u: &u,
+                inputs: &[0.2, 0.1],
+                frac: &u,
+                on: d.all_effects(),
+            },
         );
         (m, f)
     };

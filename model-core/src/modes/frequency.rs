@@ -18,9 +18,9 @@
 //! divided by cosh b, so nothing overflows. Limits used for brackets and tests: μ → ∞
 //! pins the tip (tan b = tanh b), ι → ∞ locks its slope (tan b = −tanh b).
 
-use super::cantilever::{cantilever_roots, sech};
 use super::error::{non_negative, positive, ModesError};
 use super::roots::{bisect, newton_bracketed};
+use super::roots::{cantilever_roots, sech};
 use std::f64::consts::PI;
 
 /// ω = b² √(EI / (ρ L⁴)) for a root b = βL.

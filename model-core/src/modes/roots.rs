@@ -1,6 +1,7 @@
 //! One-dimensional root refinement inside a sign-change bracket.
 
 use super::error::ModesError;
+use std::f64::consts::PI;
 
 /// Newton's method kept inside [lo, hi] (bisection whenever a step would leave the
 /// bracket or not shrink it fast enough). `f` returns (f(x), f'(x)); f(lo), f(hi) must
@@ -81,4 +82,42 @@ pub(crate) fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
         }
     }
     0.5 * (lo + hi)
+}
+
+/// sech b without overflow.
+pub(crate) fn sech(b: f64) -> f64 {
+    let e = (-b.abs()).exp();
+    2.0 * e / (1.0 + e * e)
+}
+
+/// The first `n` roots b_k = β_k L of 1 + cos b cosh b = 0 (1.8751040687, 4.6940911330,
+/// 7.8547574382, ...).
+///
+/// Solved as cos b + sech b = 0 (the equation divided by cosh b, so nothing
+/// overflows), by bracketed Newton on [(k−1)π, kπ], which holds exactly one root; the
+/// start is the asymptote (2k−1)π/2 + (−1)^{k+1} 2e^{−(2k−1)π/2}, already exact to
+/// double precision for k ≥ 8.
+pub fn cantilever_roots(n: usize) -> Result<Vec<f64>, ModesError> {
+    (1..=n)
+        .map(|k| {
+            let kf = k as f64;
+            let b0 = (2.0 * kf - 1.0) * PI / 2.0;
+            let sign = if k % 2 == 1 { 1.0 } else { -1.0 };
+            let guess = if k == 1 {
+                1.875
+            } else {
+                b0 + sign * 2.0 * (-b0).exp()
+            };
+            newton_bracketed(
+                |b| {
+                    let sh = sech(b);
+                    (b.cos() + sh, -b.sin() - sh * b.tanh())
+                },
+                (kf - 1.0) * PI,
+                kf * PI,
+                guess,
+                "cantilever frequency equation",
+            )
+        })
+        .collect()
 }

@@ -70,7 +70,7 @@ struct Failure(u8, String);
 
 fn main() -> ExitCode {
     // A full disk or a closed pipe ends with a message and exit 1, not a panic.
-    model_gen::syntax::diagnostic::stdout::guard_stdout(cli)
+    source_diagnostics::stdout::guard(cli)
 }
 
 fn cli() -> ExitCode {

@@ -565,6 +565,29 @@ impl Emitter<'_> {
         )
     }
 
+    /// An error of this stage (whose terms carry no spans) pointed at the declaration of
+    /// the coordinate or field whose equation the term is in.
+    fn at_row(&self, t: &LaidTerm, d: Diagnostic) -> Diagnostic {
+        if d.span != crate::syntax::ast::Span::default() {
+            return d;
+        }
+        let (Row::Coord(sym) | Row::Field(sym)) = t.row;
+        let Some(info) = self.model.symbols.get(sym.0 as usize) else {
+            return d;
+        };
+        Diagnostic {
+            span: info.span,
+            label: Some(format!("in the equation of `{}`", info.name)),
+            ..d
+        }
+    }
+
+    /// The loop nest of term `k` (see [`term_code`]), its errors located.
+    fn term(&self, k: usize) -> Result<String, Diagnostic> {
+        let t = &self.lay.terms[k];
+        term_code(self.lay, k, t, self.model).map_err(|d| self.at_row(t, d))
+    }
+
     /// The per-term coefficients, parameter expressions evaluated at construction.
     fn coefficients(&self) -> Result<Vec<String>, Diagnostic> {
         self.lay
@@ -592,16 +615,14 @@ impl Emitter<'_> {
                     lay.dim * lay.dim
                 );
                 for k in constant {
-                    out.constant
-                        .push_str(&term_code(lay, k, &lay.terms[k], self.model)?);
+                    out.constant.push_str(&self.term(k)?);
                 }
                 let _ = writeln!(out.constant, "groups.push(({mask:#x}_u64, m));\n}}");
             }
             if !varying.is_empty() {
                 out.varying.push_str(&Self::group_open(mask));
                 for k in varying {
-                    out.varying
-                        .push_str(&term_code(lay, k, &lay.terms[k], self.model)?);
+                    out.varying.push_str(&self.term(k)?);
                 }
                 out.varying.push_str("}\n");
             }
@@ -624,7 +645,7 @@ impl Emitter<'_> {
             body.push_str(&Self::group_open(mask));
             body.push_str(&self.counter("forces", mask));
             for k in ks {
-                body.push_str(&term_code(lay, k, &lay.terms[k], self.model)?);
+                body.push_str(&self.term(k)?);
             }
             body.push_str("}\n");
         }
@@ -646,11 +667,13 @@ impl Emitter<'_> {
             pot.push_str(&open);
             for k in ks {
                 let t = &lay.terms[k];
-                jac.push_str(&jacobian_code(lay, k, t, self.model)?);
+                jac.push_str(&jacobian_code(lay, k, t, self.model).map_err(|d| self.at_row(t, d))?);
                 if is_static_trigonometric(t) {
                     polynomial = false;
                 }
-                if let Some(code) = potential_code(lay, k, t, self.model)? {
+                if let Some(code) =
+                    potential_code(lay, k, t, self.model).map_err(|d| self.at_row(t, d))?
+                {
                     pot.push_str(&code);
                 }
             }
@@ -1027,7 +1050,9 @@ impl {name} {{
         let (rt, lay) = (self.rt, self.lay);
         format!(
             r#"
-    fn force_jacobians(&self, t: f64, q: &[f64], u: &[f64], inputs: &[f64], frac: &[f64], on: u64, dfdq: &mut [f64], dfdu: &mut [f64], dfdfrac: &mut [f64]) -> Option<Result<(), {rt}::model::ModelError>> {{
+    fn force_jacobians(&self, at: &{rt}::model::Point, jac: {rt}::model::Jacobians) -> Option<Result<(), {rt}::model::ModelError>> {{
+        let {rt}::model::Point {{ t, q, u, inputs, frac, effects: on }} = *at;
+        let {rt}::model::Jacobians {{ dfdq, dfdu, dfdfrac }} = jac;
         let checks = (|| {{
             {rt}::model::check_len("q", q.len(), {dim})?;
             {rt}::model::check_len("u", u.len(), {dim})?;
@@ -1165,7 +1190,8 @@ impl {name} {{
         let (rt, lay) = (self.rt, self.lay);
         format!(
             r#"
-    fn forces(&self, t: f64, q: &[f64], u: &[f64], inputs: &[f64], frac: &[f64], on: u64, f: &mut [f64]) -> Result<(), {rt}::model::ModelError> {{
+    fn forces(&self, at: &{rt}::model::Point, f: &mut [f64]) -> Result<(), {rt}::model::ModelError> {{
+        let {rt}::model::Point {{ t, q, u, inputs, frac, effects: on }} = *at;
         {rt}::model::check_len("q", q.len(), {dim})?;
         {rt}::model::check_len("u", u.len(), {dim})?;
         {rt}::model::check_len("frac", frac.len(), {dim})?;

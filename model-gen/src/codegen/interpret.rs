@@ -17,6 +17,13 @@ pub fn interpret_mass(
     on: u64,
 ) -> Vec<f64> {
     let mut m = vec![0.0; lay.dim * lay.dim];
+    let at = State {
+        q,
+        u: q,
+        inputs: &[],
+        frac: &[],
+        on,
+    };
     for t in lay
         .terms
         .iter()
@@ -24,9 +31,7 @@ pub fn interpret_mass(
     {
         let k = eval_coef(lay, &t.coef, p);
         for_each_slots(lay, t, &mut |idx| {
-            let v = k
-                * tb[t.table][flat(lay, t, idx)]
-                * eval_time(lay, &t.time, model, idx, q, q, &[], &[]);
+            let v = k * tb[t.table][flat(lay, t, idx)] * eval_time(lay, &t.time, model, idx, &at);
             let row = lay.row_offset(t.row)
                 + if matches!(t.row, Row::Field(_)) {
                     idx[0]
@@ -44,18 +49,25 @@ pub fn interpret_mass(
     m
 }
 
-#[allow(clippy::too_many_arguments)]
+/// Where the interpreter evaluates the forces: coordinates, rates, inputs, D^α q and the
+/// effect mask, as the generated `Model::forces` takes them.
+#[derive(Clone, Copy, Debug)]
+pub struct State<'a> {
+    pub q: &'a [f64],
+    pub u: &'a [f64],
+    pub inputs: &'a [f64],
+    pub frac: &'a [f64],
+    pub on: u64,
+}
+
 pub fn interpret_forces(
     lay: &Layout,
     p: &[f64],
     tb: &[Vec<f64>],
     model: &Model,
-    q: &[f64],
-    u: &[f64],
-    inputs: &[f64],
-    frac: &[f64],
-    on: u64,
+    at: &State,
 ) -> Vec<f64> {
+    let on = at.on;
     let mut f = vec![0.0; lay.dim];
     for t in lay
         .terms
@@ -64,9 +76,7 @@ pub fn interpret_forces(
     {
         let k = eval_coef(lay, &t.coef, p);
         for_each_slots(lay, t, &mut |idx| {
-            let v = k
-                * tb[t.table][flat(lay, t, idx)]
-                * eval_time(lay, &t.time, model, idx, q, u, inputs, frac);
+            let v = k * tb[t.table][flat(lay, t, idx)] * eval_time(lay, &t.time, model, idx, at);
             let row = lay.row_offset(t.row)
                 + if matches!(t.row, Row::Field(_)) {
                     idx[0]
@@ -119,17 +129,10 @@ fn for_each_slots(lay: &Layout, t: &LaidTerm, f: &mut dyn FnMut(&[usize])) {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn eval_time(
-    lay: &Layout,
-    time: &[TimeFactor],
-    model: &Model,
-    idx: &[usize],
-    q: &[f64],
-    u: &[f64],
-    inputs: &[f64],
-    frac: &[f64],
-) -> f64 {
+fn eval_time(lay: &Layout, time: &[TimeFactor], model: &Model, idx: &[usize], at: &State) -> f64 {
+    let State {
+        q, u, inputs, frac, ..
+    } = *at;
     let mut v = 1.0;
     for f in time {
         v *= match f {

@@ -96,8 +96,7 @@ impl Diagnostic {
             .iter()
             .map(|(s, _)| line_col(source, s.start).0)
             .fold(main_line, usize::max);
-        let width = max_line.to_string().len();
-        let pad = " ".repeat(width);
+        let pad = source_diagnostics::gutter(max_line);
 
         let mut out = format!("{}: {}\n", self.severity.as_str(), self.message);
         snippet(
@@ -127,21 +126,8 @@ impl fmt::Display for Diagnostic {
 
 impl std::error::Error for Diagnostic {}
 
-/// Reads a spec file as UTF-8. Invalid bytes are an error that says where: the line, the
-/// column (in characters of the valid text before it) and the byte offset.
-pub fn read_source(path: &std::path::Path) -> Result<String, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    String::from_utf8(bytes).map_err(|e| {
-        let offset = e.utf8_error().valid_up_to();
-        let valid = String::from_utf8_lossy(&e.as_bytes()[..offset]);
-        let (line, col) = line_col(&valid, offset);
-        format!(
-            "{}:{line}:{col}: the file is not valid UTF-8 (byte offset {offset}, byte 0x{:02x}); save it as UTF-8",
-            path.display(),
-            e.as_bytes()[offset]
-        )
-    })
-}
+/// Reads a spec file as UTF-8 (invalid bytes are a located error).
+pub use source_diagnostics::read_source;
 
 /// Renders several diagnostics separated by blank lines.
 pub fn render_all(diagnostics: &[Diagnostic], file_name: &str, source: &str) -> String {
@@ -152,28 +138,9 @@ pub fn render_all(diagnostics: &[Diagnostic], file_name: &str, source: &str) -> 
         .join("\n")
 }
 
-/// 1-based (line, column) of a byte offset; the column counts characters, not bytes.
-/// Offsets past the end map to the end; offsets inside a character to its start.
-pub fn line_col(source: &str, byte_offset: usize) -> (usize, usize) {
-    let offset = floor_char_boundary(source, byte_offset);
-    let before = &source[..offset];
-    let line = 1 + before.bytes().filter(|&b| b == b'\n').count();
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    let col = 1 + source[line_start..offset].chars().count();
-    (line, col)
-}
+pub use source_diagnostics::{line_col, suggest};
 
-fn floor_char_boundary(source: &str, offset: usize) -> usize {
-    let mut offset = offset.min(source.len());
-    while !source.is_char_boundary(offset) {
-        offset -= 1;
-    }
-    offset
-}
-
-const TAB: &str = "    ";
-
-/// `--> file:line:col`, the source line and the carets under the span's first line.
+/// The shared snippet (`--> file:line:col`, the line, the carets) of a span of `source`.
 fn snippet(
     out: &mut String,
     pad: &str,
@@ -182,101 +149,13 @@ fn snippet(
     span: Span,
     label: Option<&str>,
 ) {
-    let start = floor_char_boundary(source, span.start);
-    let end = floor_char_boundary(source, span.end.max(start));
-    let (line, col) = line_col(source, start);
-    let line_start = source[..start].rfind('\n').map_or(0, |i| i + 1);
-    let line_end = source[start..]
-        .find('\n')
-        .map_or(source.len(), |i| start + i);
-    let text = source[line_start..line_end].trim_end_matches('\r');
-
-    // Tabs are expanded so that the carets line up with what the terminal shows.
-    let shown = text.replace('\t', TAB);
-    let caret_col: usize = source[line_start..start].chars().map(char_width).sum();
-    let caret_len: usize = source[start..end.min(line_end)]
-        .chars()
-        .map(char_width)
-        .sum::<usize>()
-        .max(1);
-
-    out.push_str(&format!("{pad}--> {file_name}:{line}:{col}\n"));
-    out.push_str(&format!("{pad} |\n"));
-    out.push_str(&format!("{line:>w$} | {shown}\n", w = pad.len()));
-    let mut marks = format!("{pad} | {}{}", " ".repeat(caret_col), "^".repeat(caret_len));
-    if let Some(label) = label {
-        marks.push(' ');
-        marks.push_str(label);
-    }
-    out.push_str(marks.trim_end());
-    out.push('\n');
-}
-
-fn char_width(c: char) -> usize {
-    if c == '\t' {
-        TAB.len()
-    } else {
-        1
-    }
-}
-
-/// The candidate closest to `word` by edit distance (insertions, deletions, substitutions
-/// and adjacent transpositions, ignoring case), if it is close enough to be a plausible
-/// typo: at most a third of the word's length, and at least one edit allowed.
-pub fn suggest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    let lower = word.to_lowercase();
-    if lower.is_empty() {
-        return None;
-    }
-    let limit = (lower.chars().count() / 3).max(1);
-    // Ties break on the case-sensitive distance: `rr` suggests the frame `r`, not `R`.
-    let mut best: Option<(usize, usize, &'a str)> = None;
-    for candidate in candidates {
-        let distance = strsim::osa_distance(&lower, &candidate.to_lowercase());
-        let case_distance = strsim::osa_distance(word, candidate);
-        let better = match best {
-            None => true,
-            Some((d, e, _)) => distance < d || (distance == d && case_distance < e),
-        };
-        if distance <= limit && better {
-            best = Some((distance, case_distance, candidate));
-        }
-    }
-    best.map(|(_, _, c)| c)
+    let at = source_diagnostics::Location::from_span(file_name, source, span.start..span.end);
+    source_diagnostics::snippet(out, pad, &at, label);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn line_col_counts_chars_and_clamps() {
-        let src = "ab\nθx\n";
-        assert_eq!(line_col(src, 0), (1, 1));
-        assert_eq!(line_col(src, 3), (2, 1));
-        assert_eq!(line_col(src, 5), (2, 2)); // after the two-byte θ
-        assert_eq!(line_col(src, 4), (2, 1)); // inside θ: its start
-        assert_eq!(line_col(src, 100), (3, 1));
-    }
-
-    /// The distance `suggest` relies on: a swap of two neighbours is one edit.
-    #[test]
-    fn edit_distances() {
-        let d = strsim::osa_distance;
-        assert_eq!(d("paramter", "parameter"), 1);
-        assert_eq!(d("parmaeter", "parameter"), 1);
-        assert_eq!(d("kitten", "sitting"), 3);
-        assert_eq!(d("", "abc"), 3);
-    }
-
-    #[test]
-    fn suggestions() {
-        let words = ["parameter", "partials", "prune", "input"];
-        assert_eq!(suggest("paramter", words), Some("parameter"));
-        assert_eq!(suggest("PARTIALS", words), Some("partials"));
-        assert_eq!(suggest("xyz", words), None);
-        assert_eq!(suggest("", words), None);
-    }
 
     #[test]
     fn render_matches_the_documented_layout() {
@@ -305,51 +184,5 @@ mod tests {
         assert!(Diagnostic::error(Span::new(0, 0), "x")
             .render("f", "")
             .contains("f:1:1"));
-    }
-}
-
-/// Run a binary's `main` so that a failing standard output (full disk, closed pipe) ends
-/// the process with one line on stderr and exit code 1 instead of a panic: `print!` panics
-/// when its write fails, and what is buffered at exit is otherwise flushed silently.
-/// (The runtime's `output::stdout::guard` is the same for `flexarm`; the crates share no
-/// dependency to hold one copy.)
-pub mod stdout {
-    use std::io::Write;
-
-    use std::process::ExitCode;
-
-    /// The panic message of `print!` when the write fails (std's wording).
-    const PRINT_FAILED: &str = "failed printing to stdout: ";
-
-    pub fn guard_stdout(main: impl FnOnce() -> ExitCode) -> ExitCode {
-        let default = std::panic::take_hook();
-        std::panic::set_hook(Box::new(move |info| {
-            let payload = info
-                .payload()
-                .downcast_ref::<String>()
-                .map(String::as_str)
-                .or_else(|| info.payload().downcast_ref::<&str>().copied());
-            match payload.and_then(|m| m.strip_prefix(PRINT_FAILED)) {
-                Some(reason) => {
-                    let _ = writeln!(
-                        std::io::stderr(),
-                        "error: cannot write to standard output: {reason}"
-                    );
-                    std::process::exit(1);
-                }
-                None => default(info),
-            }
-        }));
-        let code = main();
-        match std::io::stdout().flush() {
-            Ok(()) => code,
-            Err(e) => {
-                let _ = writeln!(
-                    std::io::stderr(),
-                    "error: cannot write to standard output: {e}"
-                );
-                ExitCode::FAILURE
-            }
-        }
     }
 }

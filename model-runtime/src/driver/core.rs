@@ -95,12 +95,14 @@ impl<'a> Core<'a> {
     pub fn forces(&mut self, t: f64) -> Result<(), SystemError> {
         self.model
             .forces(
-                t,
-                &self.q,
-                &self.u,
-                &self.inputs,
-                &self.frac,
-                self.plan.effects,
+                &crate::model::Point {
+                    t,
+                    q: &self.q,
+                    u: &self.u,
+                    inputs: &self.inputs,
+                    frac: &self.frac,
+                    effects: self.plan.effects,
+                },
                 &mut self.f,
             )
             .map_err(model_error)
@@ -118,11 +120,6 @@ impl<'a> Core<'a> {
         self.m_q.copy_from_slice(&self.q);
         self.m_valid = true;
         Ok(())
-    }
-
-    /// Forget the cached mass (after `q` was edited in place for differences).
-    pub fn invalidate_mass(&mut self) {
-        self.m_valid = false;
     }
 
     /// Right-hand side of the unknowns' equations: f_f − M_fh a_h (needs `f`, `mass`).
@@ -191,12 +188,14 @@ impl<'a> Core<'a> {
                 self.inputs_tmp[k] = 0.0;
                 self.model
                     .forces(
-                        t,
-                        &self.q,
-                        &self.u,
-                        &self.inputs_tmp,
-                        &self.frac,
-                        self.plan.effects,
+                        &crate::model::Point {
+                            t,
+                            q: &self.q,
+                            u: &self.u,
+                            inputs: &self.inputs_tmp,
+                            frac: &self.frac,
+                            effects: self.plan.effects,
+                        },
                         &mut self.f_tmp,
                     )
                     .map_err(model_error)?;
@@ -205,12 +204,14 @@ impl<'a> Core<'a> {
             ChannelKind::Dissipation(b) => {
                 self.model
                     .forces(
-                        t,
-                        &self.q,
-                        &self.u,
-                        &self.inputs,
-                        &self.frac,
-                        self.plan.effects & !(1u64 << b),
+                        &crate::model::Point {
+                            t,
+                            q: &self.q,
+                            u: &self.u,
+                            inputs: &self.inputs,
+                            frac: &self.frac,
+                            effects: self.plan.effects & !(1u64 << b),
+                        },
                         &mut self.f_tmp,
                     )
                     .map_err(model_error)?;

@@ -204,7 +204,17 @@ fn time_forces<const K: usize>(
             let start = Instant::now();
             for _ in 0..CALLS {
                 model
-                    .forces(0.0, std::hint::black_box(&q), &u, &inputs, &u, mask, &mut f)
+                    .forces(
+                        &crate::model::Point {
+                            t: 0.0,
+                            q: std::hint::black_box(&q),
+                            u: &u,
+                            inputs: &inputs,
+                            frac: &u,
+                            effects: mask,
+                        },
+                        &mut f,
+                    )
                     .map_err(|e| DriverError::Model(format!("forces: {e}")))?;
                 std::hint::black_box(&f);
             }
@@ -586,8 +596,18 @@ plots = false
         let inputs = vec![0.1; desc.inputs.len()];
         for mask in [0, desc.all_effects(), 0b1010_1010, 0b0101_0101] {
             eval_counters::take();
-            arm.forces(0.0, &q, &q, &inputs, &q, mask, &mut f)
-                .expect("forces");
+            arm.forces(
+                &crate::model::Point {
+                    t: 0.0,
+                    q: &q,
+                    u: &q,
+                    inputs: &inputs,
+                    frac: &q,
+                    effects: mask,
+                },
+                &mut f,
+            )
+            .expect("forces");
             let entered: crate::model::OpCount = eval_counters::take()
                 .iter()
                 .map(|((_, _, m), k)| {

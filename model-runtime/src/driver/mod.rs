@@ -20,13 +20,13 @@
 //! largest energy that moved during the run (see [`Summary::energy_balance_scale_j`]).
 
 mod core;
-pub mod effects;
+pub mod effect_study;
 pub mod interrupt;
 pub mod linearize;
 pub mod plan;
 pub mod preflight;
 mod record;
-mod system;
+mod reduced;
 mod validity;
 
 use std::cell::RefCell;
@@ -50,7 +50,7 @@ pub use record::{peak, Peak};
 pub use validity::ValiditySummary;
 
 use record::{header, Recorder};
-use system::{FracTrace, ProgressState, ReducedSystem};
+use reduced::{FracTrace, ProgressState, ReducedSystem};
 
 #[derive(Debug, thiserror::Error)]
 pub enum DriverError {
@@ -512,20 +512,19 @@ pub fn run_model(
             ))
         }
     };
-    let mut summary = summarize(
-        scene,
-        &plan,
-        &rec,
-        &stats,
+    let end = RunEnd {
+        stats: &stats,
         failure,
-        verdict.summary,
+        validity: verdict.summary,
         damping,
         fractional_errors,
         warnings,
-        options,
+    };
+    let timing = Timing {
         start,
         integration_wall_s,
-    );
+    };
+    let mut summary = summarize(scene, &plan, &rec, end, options, timing);
     if interrupted && summary.error.is_none() {
         summary.status = RunStatus::Interrupted;
     }
@@ -597,21 +596,43 @@ fn preflight_hook(
     Ok(pre)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn summarize(
-    scene: &Scene,
-    plan: &Plan,
-    rec: &Recorder,
-    stats: &Stats,
+/// How a run ended: the integrator's counts, the failure if any, and what the monitors
+/// and the damping report.
+struct RunEnd<'a> {
+    stats: &'a Stats,
     failure: Option<Failure>,
     validity: ValiditySummary,
     damping: DampingSummary,
     fractional_errors: Option<(f64, f64)>,
     warnings: Vec<String>,
-    options: &RunOptions,
+}
+
+/// When the run started, and how long the integration itself took.
+struct Timing {
     start: Instant,
     integration_wall_s: f64,
+}
+
+fn summarize(
+    scene: &Scene,
+    plan: &Plan,
+    rec: &Recorder,
+    end: RunEnd,
+    options: &RunOptions,
+    timing: Timing,
 ) -> Summary {
+    let RunEnd {
+        stats,
+        failure,
+        validity,
+        damping,
+        fractional_errors,
+        warnings,
+    } = end;
+    let Timing {
+        start,
+        integration_wall_s,
+    } = timing;
     let mut signals = BTreeMap::new();
     let mut put = |name: String, series: &[f64]| {
         let p = rec.peak(series);

@@ -4,7 +4,7 @@
 
 use crate::fractional::FractionalMethod;
 use crate::integrate::{Method, Options};
-use crate::model::Model;
+use crate::model::{Model, ModelDescription};
 use crate::registry::CompiledModel;
 use crate::scene::{Damping, Motion, Profile, Scene, Solver};
 
@@ -124,37 +124,117 @@ pub fn plan(
     compiled: &CompiledModel,
 ) -> Result<Plan, DriverError> {
     let desc = model.description();
-    let n = desc.dim();
-    let setup = |message: String| DriverError::Setup { message };
+    let coords = Coordinates::of(desc);
+    let effects = effect_mask(desc, scene);
+    let (mut q0, mut u0) = initial_state(desc, scene)?;
+    let held = held_coordinates(desc, scene, effects, &coords.names, &mut q0, &mut u0)?;
+    let free: Vec<usize> = (0..desc.dim())
+        .filter(|i| !held.iter().any(|h| h.index == *i))
+        .collect();
+    let (input_names, inputs) = input_profiles(desc, scene);
+    static_start(
+        model,
+        scene,
+        &held,
+        &inputs,
+        effects,
+        &coords.names,
+        &mut q0,
+    )?;
+    let damping = damping_law(model, scene, compiled, effects, &coords.modal);
+    let channels = energy_channels(
+        desc,
+        compiled,
+        effects,
+        &inputs,
+        &input_names,
+        &held,
+        &coords.names,
+    );
 
-    // Coordinates, names, and which ones are fields.
-    let mut names = vec![String::new(); n];
-    let mut modal = Vec::new();
-    let mut odes = Vec::new();
-    let mut fields = Vec::new();
-    for c in &desc.coordinates {
-        if c.is_field {
-            fields.push((c.name.to_string(), fields.len()));
-            for j in 0..c.count {
-                names[c.offset + j] = format!("{}{}", c.name, j + 1);
-                modal.push(c.offset + j);
+    let (method, mut options) = integrator_settings(scene);
+    // The energy channels ride along as extra coordinates [nf, nf + nc) of the reduced
+    // system, so in its first-order state [q; q'] at those offsets in both halves. They are
+    // quadratures nothing reads back: keeping them out of the error estimate means adding
+    // or dropping one (an effect off against its parameters zeroed) cannot move a step.
+    let (nf, nc) = (free.len(), channels.len());
+    options.error_excluded = (nf..nf + nc).chain(2 * nf + nc..2 * (nf + nc)).collect();
+    Ok(Plan {
+        duration: scene.duration,
+        names: coords.names,
+        free,
+        held,
+        modal: coords.modal,
+        odes: coords.odes,
+        fields: coords.fields,
+        q0,
+        u0,
+        input_names,
+        inputs,
+        effects,
+        effect_names: desc.effects.iter().map(|e| e.name.to_string()).collect(),
+        damping,
+        channels,
+        method,
+        options,
+    })
+}
+
+fn setup(message: String) -> DriverError {
+    DriverError::Setup { message }
+}
+
+/// The state's coordinates by name: the scalar ones, the fields and their modal
+/// coordinates (`v1`, `v2`, ...).
+struct Coordinates {
+    names: Vec<String>,
+    modal: Vec<usize>,
+    odes: Vec<(String, usize)>,
+    fields: Vec<(String, usize)>,
+}
+
+impl Coordinates {
+    fn of(desc: &ModelDescription) -> Self {
+        let mut c = Coordinates {
+            names: vec![String::new(); desc.dim()],
+            modal: Vec::new(),
+            odes: Vec::new(),
+            fields: Vec::new(),
+        };
+        for d in &desc.coordinates {
+            if d.is_field {
+                c.fields.push((d.name.to_string(), c.fields.len()));
+                for j in 0..d.count {
+                    c.names[d.offset + j] = format!("{}{}", d.name, j + 1);
+                    c.modal.push(d.offset + j);
+                }
+            } else {
+                c.names[d.offset] = d.name.to_string();
+                c.odes.push((d.name.to_string(), d.offset));
             }
-        } else {
-            names[c.offset] = c.name.to_string();
-            odes.push((c.name.to_string(), c.offset));
         }
+        c
     }
+}
 
-    // Effects.
+/// Bit k set for every effect k the scene leaves on.
+fn effect_mask(desc: &ModelDescription, scene: &Scene) -> u64 {
     let mut effects = 0u64;
     for (k, e) in desc.effects.iter().enumerate() {
         if scene.effect_enabled(e.name) {
             effects |= 1 << k;
         }
     }
-    let effect_bit = |name: &str| desc.effects.iter().position(|e| e.name == name);
+    effects
+}
 
-    // Initial state, from the scene (already checked for lengths and finiteness).
+/// Initial positions and rates from the scene (already checked for lengths and
+/// finiteness against the model it was parsed for).
+fn initial_state(
+    desc: &ModelDescription,
+    scene: &Scene,
+) -> Result<(Vec<f64>, Vec<f64>), DriverError> {
+    let n = desc.dim();
     let mut q0 = vec![0.0; n];
     let mut u0 = vec![0.0; n];
     for c in &desc.coordinates {
@@ -172,8 +252,20 @@ pub fn plan(
         q0[c.offset..c.offset + c.count].copy_from_slice(&ic.position);
         u0[c.offset..c.offset + c.count].copy_from_slice(&ic.velocity);
     }
+    Ok((q0, u0))
+}
 
-    // Held coordinates: prescribed ones, then those an off effect removes.
+/// The coordinates that are not unknowns: the prescribed ones, then those an effect that is
+/// off removes (which must start at rest at 0), sorted by index; their initial state is set
+/// from their motions.
+fn held_coordinates(
+    desc: &ModelDescription,
+    scene: &Scene,
+    effects: u64,
+    names: &[String],
+    q0: &mut [f64],
+    u0: &mut [f64],
+) -> Result<Vec<Held>, DriverError> {
     let mut held: Vec<Held> = Vec::new();
     for p in &scene.prescribed {
         let Some(c) = desc.coordinate(&p.name) else {
@@ -233,13 +325,13 @@ pub fn plan(
         q0[h.index] = s.position;
         u0[h.index] = s.velocity;
     }
-    let free: Vec<usize> = (0..n)
-        .filter(|i| !held.iter().any(|h| h.index == *i))
-        .collect();
+    Ok(held)
+}
 
-    // Inputs.
-    let input_names: Vec<String> = desc.inputs.iter().map(|s| s.to_string()).collect();
-    let inputs: Vec<Profile> = desc
+/// Every model input's profile by name (0 where the scene has none).
+fn input_profiles(desc: &ModelDescription, scene: &Scene) -> (Vec<String>, Vec<Profile>) {
+    let names = desc.inputs.iter().map(|s| s.to_string()).collect();
+    let profiles = desc
         .inputs
         .iter()
         .map(|name| {
@@ -249,10 +341,22 @@ pub fn plan(
                 .unwrap_or(Profile::Constant { value: 0.0 })
         })
         .collect();
+    (names, profiles)
+}
 
-    // Static initial positions: what balances the loads at t = 0, everything at rest.
-    // A coordinate an effect removes stays at 0; a prescribed one follows its motion.
-    let mut statics: Vec<usize> = desc
+/// Static initial positions: what balances the loads at t = 0, everything at rest. A
+/// coordinate an effect removes stays at 0; a prescribed one follows its motion.
+fn static_start(
+    model: &dyn Model,
+    scene: &Scene,
+    held: &[Held],
+    inputs: &[Profile],
+    effects: u64,
+    names: &[String],
+    q0: &mut [f64],
+) -> Result<(), DriverError> {
+    let mut statics: Vec<usize> = model
+        .description()
         .coordinates
         .iter()
         .filter(|c| {
@@ -271,49 +375,70 @@ pub fn plan(
             names[h.index]
         )));
     }
-    statics.retain(|j| free.contains(j));
-    if !statics.is_empty() {
-        let at_t0: Vec<f64> = inputs.iter().map(|p| p.value(0.0)).collect();
-        static_position(model, &statics, &at_t0, effects, &mut q0).map_err(|e| {
-            setup(format!(
-                "the \"static\" initial position of {}: {e}",
-                statics
-                    .iter()
-                    .map(|&j| names[j].as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ))
-        })?;
+    statics.retain(|j| !held.iter().any(|h| h.index == *j));
+    if statics.is_empty() {
+        return Ok(());
     }
+    let at_t0: Vec<f64> = inputs.iter().map(|p| p.value(0.0)).collect();
+    static_position(model, &statics, &at_t0, effects, q0).map_err(|e| {
+        setup(format!(
+            "the \"static\" initial position of {}: {e}",
+            statics
+                .iter()
+                .map(|&j| names[j].as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+    })
+}
 
-    // Damping law.
-    let parameters = model.parameters();
+/// How D^α q is obtained: off unless the effect that carries it is on and the model has
+/// modal coordinates; α = 1 is Kelvin–Voigt, below it a fractional operator.
+fn damping_law(
+    model: &dyn Model,
+    scene: &Scene,
+    compiled: &CompiledModel,
+    effects: u64,
+    modal: &[usize],
+) -> DampingLaw {
+    let desc = model.description();
     let fractional_on = compiled
         .fractional_effect
-        .and_then(effect_bit)
+        .and_then(|name| desc.effects.iter().position(|e| e.name == name))
         .is_some_and(|b| effects & (1 << b) != 0);
-    let damping = if !fractional_on || modal.is_empty() {
-        DampingLaw::Off
-    } else {
-        let alpha = desc.alpha_parameter.map(|k| parameters[k]).unwrap_or(1.0);
-        if alpha == 1.0 {
-            DampingLaw::KelvinVoigt
-        } else {
-            let method = match scene.damping {
-                Damping::FullMemory => FractionalMethod::FullMemory,
-                Damping::Soe { tol } => FractionalMethod::SumOfExponentials {
-                    min_step: soe_min_step(scene),
-                    // Stage times never pass the end; the margin absorbs rounding.
-                    horizon: scene.duration * (1.0 + 1e-6) + 1e-9,
-                    tolerance: tol,
-                },
-            };
-            DampingLaw::Fractional { alpha, method }
-        }
+    if !fractional_on || modal.is_empty() {
+        return DampingLaw::Off;
+    }
+    let alpha = desc
+        .alpha_parameter
+        .map(|k| model.parameters()[k])
+        .unwrap_or(1.0);
+    if alpha == 1.0 {
+        return DampingLaw::KelvinVoigt;
+    }
+    let method = match scene.damping {
+        Damping::FullMemory => FractionalMethod::FullMemory,
+        Damping::Soe { tol } => FractionalMethod::SumOfExponentials {
+            min_step: soe_min_step(scene),
+            // Stage times never pass the end; the margin absorbs rounding.
+            horizon: scene.duration * (1.0 + 1e-6) + 1e-9,
+            tolerance: tol,
+        },
     };
+    DampingLaw::Fractional { alpha, method }
+}
 
-    // Energy channels: inputs that are not identically zero, drives that move, and the
-    // dissipative effects that are on.
+/// Energy channels: inputs that are not identically zero, drives that move, and the
+/// dissipative effects that are on.
+fn energy_channels(
+    desc: &ModelDescription,
+    compiled: &CompiledModel,
+    effects: u64,
+    inputs: &[Profile],
+    input_names: &[String],
+    held: &[Held],
+    names: &[String],
+) -> Vec<Channel> {
     let mut channels = Vec::new();
     for (k, p) in inputs.iter().enumerate() {
         if *p != (Profile::Constant { value: 0.0 }) {
@@ -332,7 +457,7 @@ pub fn plan(
         }
     }
     for name in compiled.dissipative_effects {
-        if let Some(b) = effect_bit(name) {
+        if let Some(b) = desc.effects.iter().position(|e| e.name == *name) {
             if effects & (1 << b) != 0 {
                 channels.push(Channel {
                     kind: ChannelKind::Dissipation(b as u32),
@@ -341,33 +466,7 @@ pub fn plan(
             }
         }
     }
-
-    let (method, mut options) = integrator_settings(scene);
-    // The energy channels ride along as extra coordinates [nf, nf + nc) of the reduced
-    // system, so in its first-order state [q; q'] at those offsets in both halves. They are
-    // quadratures nothing reads back: keeping them out of the error estimate means adding
-    // or dropping one (an effect off against its parameters zeroed) cannot move a step.
-    let (nf, nc) = (free.len(), channels.len());
-    options.error_excluded = (nf..nf + nc).chain(2 * nf + nc..2 * (nf + nc)).collect();
-    Ok(Plan {
-        duration: scene.duration,
-        names,
-        free,
-        held,
-        modal,
-        odes,
-        fields,
-        q0,
-        u0,
-        input_names,
-        inputs,
-        effects,
-        effect_names: desc.effects.iter().map(|e| e.name.to_string()).collect(),
-        damping,
-        channels,
-        method,
-        options,
-    })
+    channels
 }
 
 /// Newton on the equations of the coordinates `unknown` for the positions where their
@@ -389,14 +488,36 @@ fn static_position(
     let residual = |q: &[f64]| -> Result<Vec<f64>, String> {
         let mut f = vec![0.0; n];
         model
-            .forces(0.0, q, &zero, inputs, &zero, effects, &mut f)
+            .forces(
+                &crate::model::Point {
+                    t: 0.0,
+                    q,
+                    u: &zero,
+                    inputs,
+                    frac: &zero,
+                    effects,
+                },
+                &mut f,
+            )
             .map_err(|e| e.to_string())?;
         Ok(unknown.iter().map(|&j| f[j]).collect())
     };
     let jacobian = |q: &[f64]| -> Result<nalgebra::DMatrix<f64>, String> {
         let (mut dq, mut du, mut dfr) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
         match model.force_jacobians(
-            0.0, q, &zero, inputs, &zero, effects, &mut dq, &mut du, &mut dfr,
+            &crate::model::Point {
+                t: 0.0,
+                q,
+                u: &zero,
+                inputs,
+                frac: &zero,
+                effects,
+            },
+            crate::model::Jacobians {
+                dfdq: &mut dq,
+                dfdu: &mut du,
+                dfdfrac: &mut dfr,
+            },
         ) {
             Some(r) => r.map_err(|e| e.to_string())?,
             None => {
@@ -407,10 +528,30 @@ fn static_position(
                     qm[c] -= h;
                     let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
                     model
-                        .forces(0.0, &qp, &zero, inputs, &zero, effects, &mut fp)
+                        .forces(
+                            &crate::model::Point {
+                                t: 0.0,
+                                q: &qp,
+                                u: &zero,
+                                inputs,
+                                frac: &zero,
+                                effects,
+                            },
+                            &mut fp,
+                        )
                         .map_err(|e| e.to_string())?;
                     model
-                        .forces(0.0, &qm, &zero, inputs, &zero, effects, &mut fm)
+                        .forces(
+                            &crate::model::Point {
+                                t: 0.0,
+                                q: &qm,
+                                u: &zero,
+                                inputs,
+                                frac: &zero,
+                                effects,
+                            },
+                            &mut fm,
+                        )
                         .map_err(|e| e.to_string())?;
                     for r in 0..n {
                         dq[r * n + c] = (fp[r] - fm[r]) / (2.0 * h);

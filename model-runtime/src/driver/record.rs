@@ -10,7 +10,7 @@ use crate::output::{CsvWriter, LinePlot, Panel, Series};
 
 use super::core::Core;
 use super::plan::{DampingLaw, Plan};
-use super::system::FracTrace;
+use super::reduced::FracTrace;
 use super::validity::ValidityMonitor;
 
 /// Largest |value| of a sampled signal, refined between samples.
@@ -18,6 +18,11 @@ use super::validity::ValidityMonitor;
 pub struct Peak {
     pub value: f64,
     pub t: f64,
+}
+
+/// The channel of a field's value at the end of its domain.
+pub(crate) fn tip_column(field: &str) -> String {
+    format!("{field}_tip")
 }
 
 /// The CSV columns, in order.
@@ -28,7 +33,7 @@ pub(crate) fn header(plan: &Plan) -> Vec<String> {
         h.push(format!("{name}_dot"));
     }
     for (field, _) in &plan.fields {
-        h.push(format!("{field}_tip"));
+        h.push(tip_column(field));
     }
     h.push("energy".into());
     for &i in &plan.modal {
@@ -61,6 +66,9 @@ pub(crate) struct Recorder<'a> {
     pub t: Vec<f64>,
     pub odes: Vec<Vec<f64>>,
     pub tips: Vec<Vec<f64>>,
+    /// Per field, the tip channel's name (the CSV column `<field>_tip`, the plot's label)
+    /// and its plot axis, from the spec's field names (never by position).
+    tip_labels: Vec<(String, String)>,
     pub drives: Vec<Vec<f64>>,
     pub delta_e: Vec<f64>,
     pub work_in: Vec<f64>,
@@ -110,6 +118,11 @@ impl<'a> Recorder<'a> {
             t: Vec::new(),
             odes: vec![Vec::new(); plan.odes.len()],
             tips: vec![Vec::new(); plan.fields.len()],
+            tip_labels: plan
+                .fields
+                .iter()
+                .map(|(field, _)| (tip_column(field), format!("{field}(L)")))
+                .collect(),
             drives: vec![Vec::new(); drive_held.len()],
             delta_e: Vec::new(),
             work_in: Vec::new(),
@@ -242,17 +255,13 @@ impl<'a> Recorder<'a> {
         if self.t.is_empty() || !self.keep_series {
             return out;
         }
-        let labels: Vec<&str> = plan.odes.iter().map(|(n, _)| n.as_str()).collect();
-        let units = |name: &str| if name == "theta" { "rad" } else { "m" };
-        let panels: Vec<Panel> = labels
+        // Each scalar coordinate on its own axis, named as the spec names it.
+        let panels: Vec<Panel> = plan
+            .odes
             .iter()
             .enumerate()
-            .map(|(k, name)| Panel {
-                y_label: if units(name) == "rad" {
-                    "angle (rad)"
-                } else {
-                    "position (m)"
-                },
+            .map(|(k, (name, _))| Panel {
+                y_label: name,
                 series: vec![Series {
                     label: name,
                     x: &self.t,
@@ -271,20 +280,14 @@ impl<'a> Recorder<'a> {
                 },
             ));
         }
-        let tip_labels: Vec<&str> = TIP_LABELS
-            .iter()
-            .copied()
-            .chain(std::iter::repeat("tip"))
-            .take(plan.fields.len())
-            .collect();
-        let panels: Vec<Panel> = plan
-            .fields
+        let panels: Vec<Panel> = self
+            .tip_labels
             .iter()
             .enumerate()
-            .map(|(k, (name, _))| Panel {
-                y_label: field_axis(name),
+            .map(|(k, (label, axis))| Panel {
+                y_label: axis,
                 series: vec![Series {
-                    label: tip_labels[k],
+                    label,
                     x: &self.t,
                     y: &self.tips[k],
                 }],
@@ -340,16 +343,6 @@ impl<'a> Recorder<'a> {
             },
         ));
         out
-    }
-}
-
-const TIP_LABELS: [&str; 4] = ["v_tip", "w_tip", "u_tip", "tip"];
-
-fn field_axis(name: &str) -> &'static str {
-    match name {
-        "v" => "v(L) (m)",
-        "w" => "w(L) (m)",
-        _ => "tip value",
     }
 }
 

@@ -278,15 +278,19 @@ impl SecondOrderSystem for ReducedSystem<'_> {
         }
         let c = &self.core;
         let r = c.model.force_jacobians(
-            t,
-            &c.q,
-            &c.u,
-            &c.inputs,
-            &c.frac,
-            c.plan.effects,
-            &mut self.jq,
-            &mut self.ju,
-            &mut self.jfr,
+            &crate::model::Point {
+                t,
+                q: &c.q,
+                u: &c.u,
+                inputs: &c.inputs,
+                frac: &c.frac,
+                effects: c.plan.effects,
+            },
+            crate::model::Jacobians {
+                dfdq: &mut self.jq,
+                dfdu: &mut self.ju,
+                dfdfrac: &mut self.jfr,
+            },
         )?;
         if let Err(e) = r {
             return Some(Err(model_error(e)));

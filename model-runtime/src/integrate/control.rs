@@ -135,39 +135,89 @@ impl StepSettings {
         wrms_counted(e, a, b, self.rtol, self.atol, &self.counted)
     }
 
-    /// The first step of a method of `order` from `(t, y)` with `f0 = F(t, y)`: the fixed
-    /// step, the user's (bounded by `h_max`) or Hairer's estimate (`y1`, `f1` scratch).
-    #[allow(clippy::too_many_arguments)]
+    /// The first step of a method of `order` from `at`: the fixed step, the user's
+    /// (bounded by `h_max`) or Hairer's estimate.
     pub fn first_step<S: OdeSystem + ?Sized>(
         &self,
         sys: &mut S,
-        t: f64,
-        y: &[f64],
-        f0: &[f64],
+        at: Probe,
         order: f64,
-        y1: &mut [f64],
-        f1: &mut [f64],
+        scratch: Scratch,
         stats: &mut Stats,
     ) -> Result<f64, IntegrateError> {
         match (self.fixed, self.initial) {
             (Some(h), _) => Ok(h),
             (None, Some(h)) => Ok(h.min(self.h_max)),
-            (None, None) => initial_step(
-                sys,
-                t,
-                y,
-                f0,
-                order,
-                self.h_max,
-                self.rtol,
-                self.atol,
-                &self.counted,
-                y1,
-                f1,
-                stats,
-            ),
+            (None, None) => self.initial_step(sys, at, order, scratch, stats),
         }
     }
+
+    /// Initial step of Hairer, Nørsett & Wanner (I, II.4): an explicit Euler probe
+    /// estimates the second derivative so that the first step's local error is about the
+    /// tolerance. Costs one evaluation of `F`.
+    fn initial_step<S: OdeSystem + ?Sized>(
+        &self,
+        sys: &mut S,
+        at: Probe,
+        order: f64,
+        scratch: Scratch,
+        stats: &mut Stats,
+    ) -> Result<f64, IntegrateError> {
+        let Probe { t, y, f: f0 } = at;
+        let Scratch { y: y1, f: f1 } = scratch;
+        let (rtol, atol, counted) = (self.rtol, self.atol, &self.counted);
+        let dnf = wrms_counted(f0, y, y, rtol, atol, counted).powi(2);
+        let dny = wrms_counted(y, y, y, rtol, atol, counted).powi(2);
+        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
+            1e-6
+        } else {
+            (dny / dnf).sqrt() * 0.01
+        };
+        h = h.min(self.h_max);
+        for i in 0..y.len() {
+            y1[i] = y[i] + h * f0[i];
+        }
+        // A non-finite probe says nothing useful; fall back on the first guess.
+        if eval(sys, t + h, y1, f1, stats)?.is_some() {
+            return Ok(h);
+        }
+        // y1 is free now: it holds the change of the derivative.
+        for i in 0..y.len() {
+            y1[i] = f1[i] - f0[i];
+        }
+        let der2 = wrms_counted(y1, y, y, rtol, atol, counted) / h;
+        let der12 = der2.max(dnf.sqrt());
+        let h1 = if der12 <= 1e-15 {
+            (h * 1e-3).max(1e-6)
+        } else {
+            (0.01 / der12).powf(1.0 / order)
+        };
+        Ok((100.0 * h).min(h1).min(self.h_max))
+    }
+}
+
+/// A point of the solution with its derivative, `f = F(t, y)`.
+#[derive(Clone, Copy)]
+pub(crate) struct Probe<'a> {
+    pub t: f64,
+    pub y: &'a [f64],
+    pub f: &'a [f64],
+}
+
+/// The step being attempted: from `t`, of length `h`, to `t_new` (exactly `t_new` when it
+/// ends at a breakpoint, `at_break`).
+#[derive(Clone, Copy)]
+pub(crate) struct StepSpan {
+    pub t: f64,
+    pub h: f64,
+    pub t_new: f64,
+    pub at_break: bool,
+}
+
+/// Two state-sized work vectors a routine may overwrite.
+pub(crate) struct Scratch<'a> {
+    pub y: &'a mut [f64],
+    pub f: &'a mut [f64],
 }
 
 /// Hairer's PI controller with Lund stabilization (as in DOPRI5):
@@ -236,66 +286,17 @@ impl PiController {
     }
 }
 
-/// Initial step of Hairer, Nørsett & Wanner (I, II.4): an explicit Euler probe estimates
-/// the second derivative so that the first step's local error is about the tolerance.
-/// Costs one evaluation of `F`.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn initial_step<S: OdeSystem + ?Sized>(
-    sys: &mut S,
-    t: f64,
-    y: &[f64],
-    f0: &[f64],
-    order: f64,
-    h_max: f64,
-    rtol: f64,
-    atol: f64,
-    counted: &[bool],
-    y1: &mut [f64],
-    f1: &mut [f64],
-    stats: &mut Stats,
-) -> Result<f64, IntegrateError> {
-    let dnf = wrms_counted(f0, y, y, rtol, atol, counted).powi(2);
-    let dny = wrms_counted(y, y, y, rtol, atol, counted).powi(2);
-    let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
-        1e-6
-    } else {
-        (dny / dnf).sqrt() * 0.01
-    };
-    h = h.min(h_max);
-    for i in 0..y.len() {
-        y1[i] = y[i] + h * f0[i];
-    }
-    // A non-finite probe says nothing useful; fall back on the first guess.
-    if eval(sys, t + h, y1, f1, stats)?.is_some() {
-        return Ok(h);
-    }
-    // y1 is free now: it holds the change of the derivative.
-    for i in 0..y.len() {
-        y1[i] = f1[i] - f0[i];
-    }
-    let der2 = wrms_counted(y1, y, y, rtol, atol, counted) / h;
-    let der12 = der2.max(dnf.sqrt());
-    let h1 = if der12 <= 1e-15 {
-        (h * 1e-3).max(1e-6)
-    } else {
-        (0.01 / der12).powf(1.0 / order)
-    };
-    Ok((100.0 * h).min(h1).min(h_max))
-}
-
 /// Forward-difference Jacobian with Hairer's increments `sqrt(ε max(1e-5, |y_j|))`.
-/// `f0 = F(t, y)` must be given; costs `dim` evaluations of `F`.
-#[allow(clippy::too_many_arguments)]
+/// `at.f = F(t, y)` must be given; costs `dim` evaluations of `F`.
 pub(crate) fn fd_jacobian<S: OdeSystem + ?Sized>(
     sys: &mut S,
-    t: f64,
-    y: &[f64],
-    f0: &[f64],
+    at: Probe,
     jac: &mut DMatrix<f64>,
-    ytmp: &mut [f64],
-    ftmp: &mut [f64],
+    scratch: Scratch,
     stats: &mut Stats,
 ) -> Result<Option<NonFinite>, IntegrateError> {
+    let Probe { t, y, f: f0 } = at;
+    let Scratch { y: ytmp, f: ftmp } = scratch;
     let n = y.len();
     ytmp.copy_from_slice(y);
     for j in 0..n {
@@ -349,7 +350,6 @@ pub(crate) fn stage_time(t: f64, h: f64, c: f64, t_new: f64, at_break: bool) -> 
 }
 
 /// Cubic Hermite interpolation between `(y0, f0)` and `(y1, f1)` over a step `h`.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn hermite(
     theta: f64,
     h: f64,

@@ -6,7 +6,8 @@
 //! [0.2, 10]) and his initial-step algorithm.
 
 use super::control::{
-    check, eval, first_non_finite, stage_time, NonFinite, PiController, StepSettings, Verdict,
+    check, eval, first_non_finite, stage_time, NonFinite, PiController, Probe, Scratch,
+    StepSettings, StepSpan, Verdict,
 };
 use super::{IntegrateError, OdeSystem, Options, Quantity, Stepper, Work};
 
@@ -112,17 +113,19 @@ impl Dopri5 {
     }
 
     /// Stage `s` (1..7): `k[s] = F(t + c_s h, y + h Σ a_sj k_j)`.
-    #[allow(clippy::too_many_arguments)]
     fn stage<S: OdeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
         s: usize,
-        t: f64,
-        h: f64,
-        t_new: f64,
-        at_break: bool,
+        step: StepSpan,
         work: &mut Work,
     ) -> Result<Option<NonFinite>, IntegrateError> {
+        let StepSpan {
+            t,
+            h,
+            t_new,
+            at_break,
+        } = step;
         let n = self.y.len();
         let (done, rest) = self.k.split_at_mut(s);
         let target: &mut Vec<f64> = if s == 6 {
@@ -167,12 +170,16 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Dopri5 {
         check(eval(sys, t_eval, &self.y, &mut self.k[0], &mut work.stats)?)?;
         self.h = self.set.first_step(
             sys,
-            t_eval,
-            &self.y,
-            &self.k[0],
+            Probe {
+                t: t_eval,
+                y: &self.y,
+                f: &self.k[0],
+            },
             5.0,
-            &mut self.tmp,
-            &mut self.y_new,
+            Scratch {
+                y: &mut self.tmp,
+                f: &mut self.y_new,
+            },
             &mut work.stats,
         )?;
         Ok(())
@@ -199,7 +206,13 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Dopri5 {
         let h = t_new - t;
         let n = self.y.len();
         for s in 1..7 {
-            if let Some(nf) = self.stage(sys, s, t, h, t_new, at_break, work)? {
+            let step = StepSpan {
+                t,
+                h,
+                t_new,
+                at_break,
+            };
+            if let Some(nf) = self.stage(sys, s, step, work)? {
                 if self.set.fixed.is_some() {
                     return Err(nf.into_error());
                 }

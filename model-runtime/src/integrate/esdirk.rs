@@ -22,7 +22,7 @@ use nalgebra::DMatrix;
 
 use super::control::{
     check, eval, fd_jacobian, first_non_finite, hermite, stage_time, wrms, NonFinite, PiController,
-    StepSettings, Verdict,
+    Probe, Scratch, StepSettings, StepSpan, Verdict,
 };
 use super::dense::Lu;
 use super::{IntegrateError, OdeSystem, Options, Quantity, Stepper, Work};
@@ -182,12 +182,16 @@ impl Esdirk {
                     Some(nf) => Some(nf),
                     None => fd_jacobian(
                         sys,
-                        t,
-                        &self.y,
-                        &self.delta,
+                        Probe {
+                            t,
+                            y: &self.y,
+                            f: &self.delta,
+                        },
                         &mut self.jac,
-                        &mut self.z,
-                        &mut self.tmp,
+                        Scratch {
+                            y: &mut self.z,
+                            f: &mut self.tmp,
+                        },
                         &mut work.stats,
                     )?,
                 }
@@ -203,18 +207,20 @@ impl Esdirk {
     }
 
     /// Solves implicit stage `s`; on success `k[s]` holds its derivative and `z` its value.
-    #[allow(clippy::too_many_arguments)]
     fn solve_stage<S: OdeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
         s: usize,
-        t: f64,
-        h: f64,
-        t_new: f64,
-        at_break: bool,
+        step: StepSpan,
         work: &mut Work,
         theta_max: &mut f64,
     ) -> Result<Result<(), StageFailure>, IntegrateError> {
+        let StepSpan {
+            t,
+            h,
+            t_new,
+            at_break,
+        } = step;
         let n = self.y.len();
         let hg = h * GAMMA;
         for i in 0..n {
@@ -338,12 +344,16 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Esdirk {
         check(eval(sys, t_eval, &self.y, &mut self.k[0], &mut work.stats)?)?;
         self.h = self.set.first_step(
             sys,
-            t_eval,
-            &self.y,
-            &self.k[0],
+            Probe {
+                t: t_eval,
+                y: &self.y,
+                f: &self.k[0],
+            },
             4.0,
-            &mut self.z,
-            &mut self.tmp,
+            Scratch {
+                y: &mut self.z,
+                f: &mut self.tmp,
+            },
             &mut work.stats,
         )?;
         Ok(())
@@ -405,7 +415,13 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Esdirk {
         }
         let mut theta_max: f64 = 0.0;
         for s in 1..STAGES {
-            if let Err(f) = self.solve_stage(sys, s, t, h, t_new, at_break, work, &mut theta_max)? {
+            let step = StepSpan {
+                t,
+                h,
+                t_new,
+                at_break,
+            };
+            if let Err(f) = self.solve_stage(sys, s, step, work, &mut theta_max)? {
                 return self.on_failure(f, t, h, work);
             }
         }

@@ -327,15 +327,15 @@ impl Integrator {
         let result = match self.method {
             Method::Rk4 => {
                 let mut st = rk4::Rk4::new(n, &opts);
-                drive(&mut st, sys, t0, y, t_end, &opts, &mut work, observer)
+                drive(&mut st, sys, (t0, t_end), y, &opts, &mut work, observer)
             }
             Method::Dopri5 => {
                 let mut st = dopri5::Dopri5::new(n, &opts, t_end - t0);
-                drive(&mut st, sys, t0, y, t_end, &opts, &mut work, observer)
+                drive(&mut st, sys, (t0, t_end), y, &opts, &mut work, observer)
             }
             Method::Esdirk => {
                 let mut st = esdirk::Esdirk::new(n, &opts, t_end - t0);
-                drive(&mut st, sys, t0, y, t_end, &opts, &mut work, observer)
+                drive(&mut st, sys, (t0, t_end), y, &opts, &mut work, observer)
             }
             Method::GeneralizedAlpha => Err(IntegrateError::InvalidInput(
                 "generalized-alpha works on the second-order form: use integrate_second_order"
@@ -380,7 +380,15 @@ impl Integrator {
                 nonfinite: None,
             };
             let mut st = generalized_alpha::GeneralizedAlpha::new(n, &opts);
-            let r = drive(&mut st, sys, t0, &mut y, t_end, &opts, &mut work, observer);
+            let r = drive(
+                &mut st,
+                sys,
+                (t0, t_end),
+                &mut y,
+                &opts,
+                &mut work,
+                observer,
+            );
             self.last_stats = work.stats;
             r
         } else {
@@ -470,13 +478,11 @@ impl Sampler {
 
 /// The loop shared by all methods. On return `y` holds the final state, the state at which
 /// the observer stopped, or (on error) the last accepted state.
-#[allow(clippy::too_many_arguments)]
 fn drive<S, St, F>(
     st: &mut St,
     sys: &mut S,
-    t0: f64,
+    (t0, t_end): (f64, f64),
     y: &mut [f64],
-    t_end: f64,
     opts: &Options,
     work: &mut Work,
     mut observer: F,
@@ -510,17 +516,12 @@ where
     st.start(sys, t0, if t0_is_break { above(t0) } else { t0 }, y, work)?;
 
     let mut sample = vec![0.0; y.len()];
-    let result = run(
-        st,
-        sys,
+    let span = Span {
         t0,
         t_end,
-        &breaks,
-        opts,
-        work,
-        &mut observer,
-        &mut sample,
-    );
+        breaks: &breaks,
+    };
+    let result = run(st, sys, span, opts, work, &mut observer, &mut sample);
     match &result {
         Ok(out) if out.stopped_by_observer => y.copy_from_slice(&sample),
         _ => y.copy_from_slice(st.state()),
@@ -528,15 +529,19 @@ where
     result
 }
 
-/// Steps from `t0` to `t_end`. When the observer stops the run, the state it was given is
-/// left in `sample`.
-#[allow(clippy::too_many_arguments)]
+/// The interval a run covers and the breakpoints inside it (sorted, without repeats).
+struct Span<'a> {
+    t0: f64,
+    t_end: f64,
+    breaks: &'a [f64],
+}
+
+/// Steps over `span`. When the observer stops the run, the state it was given is left in
+/// `sample`.
 fn run<S, St, F>(
     st: &mut St,
     sys: &mut S,
-    t0: f64,
-    t_end: f64,
-    breaks: &[f64],
+    span: Span,
     opts: &Options,
     work: &mut Work,
     observer: &mut F,
@@ -547,6 +552,7 @@ where
     St: Stepper<S>,
     F: FnMut(f64, &[f64]) -> Result<Flow, ObserverError>,
 {
+    let Span { t0, t_end, breaks } = span;
     let fixed = opts.step.is_some();
     // Hairer's rule: stretch a step by up to 1 % rather than leave a sliver before a
     // barrier; fixed steps only absorb rounding.

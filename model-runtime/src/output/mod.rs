@@ -6,8 +6,10 @@
 mod csv;
 mod plot;
 mod progress;
-pub mod stdout;
 mod summary;
+
+/// The binaries' stdout guard (shared with model-gen's).
+pub use source_diagnostics::stdout;
 
 use std::path::PathBuf;
 

@@ -4,55 +4,7 @@
 use std::fmt;
 
 /// A position in a scene file, with the text needed to draw a caret under it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Location {
-    pub file: String,
-    /// 1-based.
-    pub line: usize,
-    /// 1-based, in characters.
-    pub col: usize,
-    /// The whole source line, without its line ending.
-    pub line_text: String,
-    /// Caret width in characters (at least 1, clipped to the line).
-    pub width: usize,
-}
-
-impl Location {
-    /// Locate a byte range of `source`; ranges off a char boundary or past the end are clamped.
-    pub fn from_span(file: &str, source: &str, span: std::ops::Range<usize>) -> Location {
-        let start = floor_boundary(source, span.start.min(source.len()));
-        let end = floor_boundary(source, span.end.clamp(start, source.len()));
-        let line_start = source[..start].rfind('\n').map_or(0, |i| i + 1);
-        let line_end = source[start..]
-            .find('\n')
-            .map_or(source.len(), |i| start + i);
-        let line_text = source[line_start..line_end]
-            .trim_end_matches('\r')
-            .to_string();
-        let col = source[line_start..start].chars().count() + 1;
-        let width = source[start..end.min(line_end)].chars().count().max(1);
-        Location {
-            file: file.to_string(),
-            line: source[..start].matches('\n').count() + 1,
-            col,
-            line_text,
-            width,
-        }
-    }
-}
-
-fn floor_boundary(s: &str, mut i: usize) -> usize {
-    while i > 0 && !s.is_char_boundary(i) {
-        i -= 1;
-    }
-    i
-}
-
-impl fmt::Display for Location {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}:{}", self.file, self.line, self.col)
-    }
-}
+pub use source_diagnostics::Location;
 
 /// Everything that can be wrong with a scene. `Display` gives one line
 /// (`file:line:col: message`); `render()` adds the source line, a caret and help.
@@ -191,17 +143,7 @@ impl SceneError {
     pub fn render(&self) -> String {
         let mut out = format!("error: {}\n", self.message());
         if let Some(at) = self.location() {
-            let gutter = at.line.to_string().len();
-            let pad = " ".repeat(gutter);
-            out.push_str(&format!("{pad}--> {at}\n{pad} |\n"));
-            out.push_str(&format!("{} | {}\n", at.line, at.line_text));
-            let lead: String = at
-                .line_text
-                .chars()
-                .take(at.col - 1)
-                .map(|c| if c == '\t' { '\t' } else { ' ' })
-                .collect();
-            out.push_str(&format!("{pad} | {lead}{}\n", "^".repeat(at.width)));
+            source_diagnostics::snippet(&mut out, &source_diagnostics::gutter(at.line), at, None);
         }
         let help = self.help();
         if !help.is_empty() {

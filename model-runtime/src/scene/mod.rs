@@ -12,7 +12,7 @@ mod schema;
 
 pub use error::{Location, SceneError, SceneErrors};
 pub use model_info::{
-    Constraint, CoordInfo, CoordKind, EffectLinks, ModelInfo, ParamInfo, Variant,
+    Constraint, CoordInfo, CoordKind, EffectLinks, ModelInfo, ParameterDesc, Variant,
 };
 pub use parse::{load_scene, parse_scene};
 pub use profiles::{CubicSpline, Motion, MotionState, Profile, SplineError};

@@ -7,13 +7,18 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+/// A parameter as the generated model describes it: the one description from the model to
+/// the scene (name, default, constraint, doc).
+pub use crate::model::{Constraint, ParameterDesc};
+
 /// A compiled model as the scene layer sees it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ModelInfo {
     pub name: String,
     /// The mode-count combinations compiled into the binary.
     pub variants: Vec<Variant>,
-    pub parameters: Vec<ParamInfo>,
+    #[serde(serialize_with = "serialize_parameters")]
+    pub parameters: Vec<ParameterDesc>,
     pub coordinates: Vec<CoordInfo>,
     /// Input names, e.g. `T` (hub torque), `F` (base force).
     pub inputs: Vec<String>,
@@ -41,20 +46,25 @@ pub struct Variant {
     pub modes: BTreeMap<String, usize>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ParamInfo {
-    pub name: String,
-    pub default: f64,
-    pub constraint: Constraint,
-    pub doc: String,
-}
-
-/// Sign requirement on a parameter value (finiteness is always required).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub enum Constraint {
-    Positive,
-    NonNegative,
-    Any,
+/// The parameters as JSON objects `{name, default, constraint, doc}` (model-core has no
+/// serde).
+fn serialize_parameters<S: serde::Serializer>(
+    parameters: &[ParameterDesc],
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    #[derive(Serialize)]
+    struct Parameter<'a> {
+        name: &'a str,
+        default: f64,
+        constraint: String,
+        doc: &'a str,
+    }
+    s.collect_seq(parameters.iter().map(|p| Parameter {
+        name: p.name,
+        default: p.default,
+        constraint: format!("{:?}", p.constraint),
+        doc: p.doc,
+    }))
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -91,7 +101,7 @@ impl std::fmt::Display for Variant {
 }
 
 impl ModelInfo {
-    pub fn parameter(&self, name: &str) -> Option<&ParamInfo> {
+    pub fn parameter(&self, name: &str) -> Option<&ParameterDesc> {
         self.parameters.iter().find(|p| p.name == name)
     }
 

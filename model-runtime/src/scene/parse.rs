@@ -60,6 +60,8 @@ enum Rule {
     NonNegative,
     UnitInterval,
     OpenUnitInterval,
+    /// (0, 1]: the order of a fractional derivative.
+    Order,
 }
 
 impl Rule {
@@ -70,6 +72,7 @@ impl Rule {
             Rule::NonNegative => x >= 0.0,
             Rule::UnitInterval => (0.0..=1.0).contains(&x),
             Rule::OpenUnitInterval => x > 0.0 && x < 1.0,
+            Rule::Order => x > 0.0 && x <= 1.0,
         }
     }
 
@@ -80,6 +83,7 @@ impl Rule {
             Rule::NonNegative => "non-negative (>= 0)",
             Rule::UnitInterval => "in [0, 1]",
             Rule::OpenUnitInterval => "in (0, 1)",
+            Rule::Order => "in (0, 1]",
         }
     }
 }
@@ -89,6 +93,7 @@ impl From<Constraint> for Rule {
         match c {
             Constraint::Positive => Rule::Positive,
             Constraint::NonNegative => Rule::NonNegative,
+            Constraint::UnitInterval => Rule::Order,
             Constraint::Any => Rule::Any,
         }
     }
@@ -441,20 +446,9 @@ fn describe_value(v: &DeValue) -> String {
     }
 }
 
-/// The closest candidate by optimal-string-alignment distance, if close enough to be a typo.
+/// The closest candidate, if close enough to be a typo (the engine's rule).
 pub(crate) fn suggest(name: &str, candidates: &[String]) -> Option<String> {
-    if let Some(c) = candidates.iter().find(|c| c.eq_ignore_ascii_case(name)) {
-        return Some(c.clone());
-    }
-    candidates
-        .iter()
-        .map(|c| (strsim::osa_distance(name, c), c))
-        .filter(|(d, c)| {
-            let longest = name.chars().count().max(c.chars().count());
-            *d < longest && *d <= (longest / 3).max(1)
-        })
-        .min_by_key(|(d, _)| *d)
-        .map(|(_, c)| c.clone())
+    source_diagnostics::suggest(name, candidates.iter().map(String::as_str)).map(str::to_string)
 }
 
 /// Parse and validate a scene. `file` names the scene in messages and its stem names the
@@ -797,7 +791,11 @@ fn resolve_parameters(
         cx.located
             .insert("parameters".to_string(), cx.at(key_span.clone()));
         let sec = cx.table("parameters", key_span, v, "[parameters]".to_string())?;
-        let valid: Vec<String> = model.parameters.iter().map(|p| p.name.clone()).collect();
+        let valid: Vec<String> = model
+            .parameters
+            .iter()
+            .map(|p| p.name.to_string())
+            .collect();
         for (k, span, val) in sec.entries() {
             let Some(info) = model.parameter(k) else {
                 cx.unknown_in(&sec, span, "parameter", k, &valid);
@@ -817,9 +815,9 @@ fn resolve_parameters(
             .parameters
             .iter()
             .map(|p| ParameterValue {
-                name: p.name.clone(),
-                value: given.get(p.name.as_str()).copied().unwrap_or(p.default),
-                from_scene: given.contains_key(p.name.as_str()),
+                name: p.name.to_string(),
+                value: given.get(p.name).copied().unwrap_or(p.default),
+                from_scene: given.contains_key(p.name),
             })
             .collect()
     })

@@ -11,12 +11,12 @@ fn variant(v: usize, w: usize) -> Variant {
     }
 }
 
-fn param(name: &str, default: f64, constraint: Constraint) -> ParamInfo {
-    ParamInfo {
-        name: name.to_string(),
+fn param(name: &'static str, default: f64, constraint: Constraint) -> ParameterDesc {
+    ParameterDesc {
+        name,
         default,
         constraint,
-        doc: String::new(),
+        doc: "",
     }
 }
 

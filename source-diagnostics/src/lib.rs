@@ -245,7 +245,9 @@ mod tests {
             out,
             " --> f.toml:2:2\n  |\n2 |     bad = 2\n  |     ^^^ here\n"
         );
-        let past = Location::from_span("f", src, 50..3);
+        // Past the end and reversed, as a wrong span of a stage could be.
+        let reversed = Range { start: 50, end: 3 };
+        let past = Location::from_span("f", src, reversed);
         assert_eq!((past.line, past.col, past.width), (3, 1, 1));
         let inside = Location::from_span("f", "θ", 1..2);
         assert_eq!((inside.line, inside.col), (1, 1));

@@ -20,7 +20,6 @@
 use super::basis::{check_args, AdmissibleFunctions, SpectralContent, MAX_DERIV};
 use super::error::{positive, ModesError};
 use nalgebra::DMatrix;
-use std::f64::consts::PI;
 
 /// The cantilever's frequency-equation roots live with the root finder (the payload's
 /// frequency equations use them too); re-exported here, where they are documented.
@@ -200,6 +199,7 @@ impl AdmissibleFunctions for CantileverModes {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     /// The loaded modes satisfy their four boundary conditions at every root, to 12 modes
     /// and over heavy payloads (the values are O(1), so residuals are absolute).

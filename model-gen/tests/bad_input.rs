@@ -269,3 +269,20 @@ fn invalid_utf8_gives_the_line_and_byte_offset() {
     assert!(e.contains(&format!("byte offset {offset}")), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_control_character_in_a_string_is_refused_where_it_is() {
+    // Found by `cargo fuzz run spec_pipeline` after 543,807 executions: a lone carriage
+    // return inside a parameter's description went into a generated `///` comment, which
+    // rustc refuses ("bare CR not allowed in doc-comment").
+    for bad in ["\r", "\u{7}", "\u{0}"] {
+        let src = edit("\"Young's modulus\"", &format!("\"Young's{bad} modulus\""));
+        located(&src, "control character", "parameter E", bad);
+    }
+    // A tab is whitespace and stays allowed.
+    let src = edit("\"Young's modulus\"", "\"Young's\tmodulus\"");
+    assert!(
+        diagnostics(src).iter().all(|d| !d.is_error()),
+        "a tab in a string is accepted"
+    );
+}

@@ -479,6 +479,14 @@ fn rust_str(s: &str) -> String {
     format!("{s:?}")
 }
 
+/// Spec text for a `///` comment: rustc refuses control characters there (a bare carriage
+/// return is an error), so every one becomes a space, whatever the lexer let through.
+fn doc_text(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_control() { ' ' } else { c })
+        .collect()
+}
+
 /// Rust source of the model type `name` for one variant. `spec_path` is included with
 /// `include_str!` so that editing the spec rebuilds.
 ///
@@ -953,7 +961,7 @@ impl {name} {{
             let _ = writeln!(
                 fields,
                 "    /// {}\n    pub {}: f64,",
-                info.doc.as_deref().unwrap_or(&info.name),
+                doc_text(info.doc.as_deref().unwrap_or(&info.name)),
                 info.name
             );
             let _ = writeln!(

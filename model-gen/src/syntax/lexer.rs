@@ -383,11 +383,23 @@ impl Lexer<'_> {
                     _ => self.pos += 1,
                 },
                 _ => {
-                    let c = self.src[self.pos..]
-                        .chars()
-                        .next()
-                        .map_or(1, char::len_utf8);
-                    self.pos += c;
+                    let c = self.src[self.pos..].chars().next().unwrap_or(' ');
+                    let end = self.pos + c.len_utf8();
+                    // A control character (a lone carriage return, say) would end up in
+                    // generated doc comments, where rustc refuses it; tabs are whitespace.
+                    if (c.is_control() && c != '\t' && c != '\r')
+                        || (c == '\r' && !self.src[end..].starts_with('\n'))
+                    {
+                        let shown: String = c.escape_debug().collect();
+                        self.diags.push(
+                            Diagnostic::error(
+                                Span::new(self.pos, end),
+                                format!("control character `{shown}` in a string"),
+                            )
+                            .help("strings hold printable text on one line; remove the character"),
+                        );
+                    }
+                    self.pos = end;
                 }
             }
         }

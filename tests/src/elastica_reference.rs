@@ -178,6 +178,78 @@ pub fn tip_history(
     every: f64,
     steps_per_sample: usize,
 ) -> Result<Vec<(f64, f64)>, String> {
+    history(
+        beam,
+        modes,
+        nodes,
+        duration,
+        every,
+        steps_per_sample,
+        |el, q| el.tip(q),
+    )
+}
+
+/// What the deflection models' curvature v'' leaves out of the exact one, at one instant.
+///
+/// With the slope ψ and inextensibility, v' = sin ψ, so v'' = ψ' cos ψ while the curvature
+/// is ψ' = v''/√(1 − v'²) = v''(1 + v'²/2 + ...): the terms cubic in the deflection that a
+/// bending moment EI v'' lacks.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CurvatureGap {
+    /// Largest |ψ| over the span (rad).
+    pub max_slope: f64,
+    /// Largest |ψ'| over the span (1/m).
+    pub max_curvature: f64,
+    /// Largest |ψ' − v''| = |ψ'(1 − cos ψ)| over the span (1/m).
+    pub max_cubic: f64,
+    /// Bending energy ½∫EIψ'² (J) and its share the model's ½∫EI v''² misses.
+    pub energy: f64,
+    pub energy_missing: f64,
+}
+
+/// [`CurvatureGap`] at each sample of the same run as [`tip_history`].
+pub fn curvature_history(
+    beam: &SpinupBeam,
+    modes: usize,
+    nodes: usize,
+    duration: f64,
+    every: f64,
+    steps_per_sample: usize,
+) -> Result<Vec<(f64, CurvatureGap)>, String> {
+    history(
+        beam,
+        modes,
+        nodes,
+        duration,
+        every,
+        steps_per_sample,
+        |el, q| {
+            let psi = el.psi(q);
+            let mut gap = CurvatureGap::default();
+            for (i, p) in psi.iter().enumerate() {
+                let k: f64 = q.iter().zip(&el.g.dphi).map(|(c, d)| c * d[i]).sum();
+                let v2 = k * p.cos();
+                gap.max_slope = gap.max_slope.max(p.abs());
+                gap.max_curvature = gap.max_curvature.max(k.abs());
+                gap.max_cubic = gap.max_cubic.max((k - v2).abs());
+                gap.energy += 0.5 * el.beam.ei * el.g.w[i] * k * k;
+                gap.energy_missing += 0.5 * el.beam.ei * el.g.w[i] * (k * k - v2 * v2);
+            }
+            gap
+        },
+    )
+}
+
+/// Integrate the elastica from rest and observe it at every sample.
+fn history<T: Default>(
+    beam: &SpinupBeam,
+    modes: usize,
+    nodes: usize,
+    duration: f64,
+    every: f64,
+    steps_per_sample: usize,
+    observe: impl Fn(&Elastica, &[f64]) -> T,
+) -> Result<Vec<(f64, T)>, String> {
     if modes < 2 || nodes < modes + 4 {
         return Err(format!(
             "need at least 2 slope functions and modes + 4 nodes (got {modes}, {nodes})"
@@ -203,7 +275,7 @@ pub fn tip_history(
     let h = every / steps_per_sample as f64;
     let (mut q, mut qd) = (vec![0.0; modes], vec![0.0; modes]);
     let samples = (duration / every).round() as usize;
-    let mut out = vec![(0.0, 0.0)];
+    let mut out = vec![(0.0, T::default())];
     let axpy = |x: &[f64], a: f64, y: &[f64]| -> Vec<f64> {
         x.iter().zip(y).map(|(x, y)| x + a * y).collect()
     };
@@ -229,11 +301,10 @@ pub fn tip_history(
             }
             step += 1;
         }
-        let y = el.tip(&q);
-        if !y.is_finite() {
+        if !el.tip(&q).is_finite() {
             return Err(format!("the elastica blew up at t = {}", k as f64 * every));
         }
-        out.push((k as f64 * every, y));
+        out.push((k as f64 * every, observe(&el, &q)));
     }
     Ok(out)
 }

@@ -34,6 +34,18 @@ pub struct SpinupBeam {
 }
 
 impl SpinupBeam {
+    /// The beam of `scenes/spinup.toml` (Kane, Ryan & Banerjee 1987: L = 10 m,
+    /// ρ = 1.2 kg/m, EI = 14000 N m², no payload, Ts = 15 s) spun up to `omega`.
+    pub fn kane_ryan_banerjee(omega: f64) -> Self {
+        SpinupBeam {
+            ei: 7.0e10 * 2.0e-7,
+            rho: 1.2,
+            length: 10.0,
+            omega,
+            ts: 15.0,
+        }
+    }
+
     /// (θ̇, θ̈) at `t`, from the profile's closed form.
     pub fn hub(&self, t: f64) -> (f64, f64) {
         if t < self.ts {

@@ -67,6 +67,11 @@ fn edited_paper_spec() -> String {
             "neglect dot(v) in derived Vx \"with u-dot gone, the Coriolis part of Vx is unpaired (paper, after eq. 52)\"\n",
             "",
         ),
+        // What its power balance leaves (the pruning-consistency audit).
+        (
+            "# The power balance of what is left (`model-gen check`, the report's section 10): the axial\n# force's stiffening works on the slopes while the foreshortening that would store that\n# work is out of the kinematics (order 1, E16); the hub equation's drop 6 loses the\n# partners of the payload's rotary-inertia terms (order 3).\nresidual order 1 \"the stiffening works without the foreshortening (E16); the hub equation prunes the payload's rotary-inertia partners\"\n",
+            "# The power balance of what is left (`model-gen check`, the report's section 10): the\n# foreshortening's axial inertia (`neglect ddot(u)`) leaves its Coriolis work unpaired\n# (order 2); the hub equation's drop 6 loses the partners of the payload's rotary-inertia\n# terms and of the foreshortening's hub inertia (order 3).\nresidual order 2 \"the foreshortening's axial inertia is neglected; the hub equation prunes the partners of order 3\"\n",
+        ),
         // It exists to buy accuracy: one variant, at the most modes compiled.
         (
             "variant v = 1, w = 1\nvariant v = 2, w = 2\nvariant v = 4, w = 4\nvariant v = 6, w = 6\n",

@@ -107,6 +107,19 @@ fn derive(path: &Path, source: &str) -> Result<model_gen::Derivation, Failure> {
     })
 }
 
+/// The pruning-consistency audit (the spec is parsed again for its `dissipative` and
+/// `residual order` statements).
+fn power_audit(
+    path: &Path,
+    source: &str,
+    dv: &model_gen::Derivation,
+) -> Result<model_gen::reduction::audit::PowerAudit, Failure> {
+    let file = path.display().to_string();
+    let spec = model_gen::syntax::parser::parse(source)
+        .map_err(|d| Failure(1, model_gen::render_all(&d, &file, source)))?;
+    model_gen::reduction::audit::run(&spec, dv).map_err(|d| Failure(1, d.render(&file, source)))
+}
+
 fn discretize(
     path: &Path,
     source: &str,
@@ -133,10 +146,24 @@ fn run(command: Command) -> Result<(), Failure> {
                 dv.audit.dropped.len(),
                 elapsed.as_secs_f64() * 1e3
             );
+            let file = spec.display().to_string();
+            let pa = power_audit(&spec, &source, &dv)?;
+            if let Some(w) = model_gen::print::report::residual_warning(&dv, &pa, &file, &source) {
+                eprint!("{w}");
+            }
         }
         Command::Equations { spec, out } => {
             let source = read(&spec)?;
-            let md = model_gen::markdown(&derive(&spec, &source)?);
+            let dv = derive(&spec, &source)?;
+            let pa = power_audit(&spec, &source, &dv)?;
+            let mut md = model_gen::markdown(&dv);
+            md.push('\n');
+            md.push_str(&model_gen::print::report::power_audit_section(
+                &dv,
+                &pa,
+                &spec.display().to_string(),
+                &source,
+            ));
             match out {
                 Some(f) => {
                     if let Some(dir) = f.parent().filter(|d| !d.as_os_str().is_empty()) {

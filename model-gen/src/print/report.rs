@@ -400,3 +400,144 @@ pub fn split_accelerations(e: &Expr) -> (Vec<(Atom, Expr)>, Expr) {
     }
     (acc, rest)
 }
+
+fn at_line(source: &str, span: crate::syntax::ast::Span) -> String {
+    let (l, c) = crate::syntax::diagnostic::line_col(source, span.start);
+    format!("{l}:{c}")
+}
+
+/// One residual term for people: its order, the term, the equations it comes from and the
+/// dropped term (with its spec rule) that would have balanced it.
+pub fn residual_line(
+    dv: &Derivation,
+    pa: &crate::reduction::audit::PowerAudit,
+    t: &crate::reduction::audit::ResidualTerm,
+    file: &str,
+    source: &str,
+) -> String {
+    use super::spec::{atom_text, expr_text};
+    let m = &dv.model;
+    let from: Vec<String> = t
+        .sources
+        .iter()
+        .map(|(a, _)| format!("equation {}", atom_text(m, a)))
+        .collect();
+    let partner = match &t.partner {
+        Some(p) => format!(
+            "{} partner `{}` dropped in {} by {}{}",
+            if p.exact { "its" } else { "likely" },
+            expr_text(m, &p.term),
+            p.stage,
+            p.rule,
+            p.span
+                .map(|s| format!(" ({file}:{})", at_line(source, s)))
+                .unwrap_or_default()
+        ),
+        None if pa.kinematic_rules.is_empty() => {
+            "no dropped term of the same factors and order balances it".to_string()
+        }
+        None => format!(
+            "no dropped term of the same factors and order balances it; rules before the equations: {}",
+            pa.kinematic_rules
+                .iter()
+                .map(|(r, s)| format!("`{r}` ({file}:{})", at_line(source, *s)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    format!(
+        "order {}: `{}` in {}; {}",
+        t.order,
+        expr_text(m, &t.term),
+        from.join(" + "),
+        partner
+    )
+}
+
+/// `model-gen check`'s warning: the residual terms above the accepted order, if any.
+pub fn residual_warning(
+    dv: &Derivation,
+    pa: &crate::reduction::audit::PowerAudit,
+    file: &str,
+    source: &str,
+) -> Option<String> {
+    let over = pa.unaccepted();
+    let mut o = String::new();
+    if pa.incomplete {
+        let _ = writeln!(
+            o,
+            "warning: power balance: the audit's step budget ran out; the residual below may hold exact derivatives"
+        );
+    }
+    if over.is_empty() {
+        return (!o.is_empty()).then_some(o);
+    }
+    let lead = over.iter().map(|t| t.order).min().unwrap_or_default();
+    let accepted = match &pa.accepted {
+        Some(a) => format!(
+            "the spec accepts order {} and higher ({file}:{})",
+            a.order,
+            at_line(source, a.span)
+        ),
+        None => "the spec accepts none (`residual order N \"reason\"` states one)".into(),
+    };
+    let _ = writeln!(
+        o,
+        "warning: power balance: {} unpaired term{} of leading order {lead}; {accepted}",
+        over.len(),
+        if over.len() == 1 { "" } else { "s" }
+    );
+    for t in over {
+        let _ = writeln!(o, "  {}", residual_line(dv, pa, t, file, source));
+    }
+    Some(o)
+}
+
+/// The report's power-balance section.
+pub fn power_audit_section(
+    dv: &Derivation,
+    pa: &crate::reduction::audit::PowerAudit,
+    file: &str,
+    source: &str,
+) -> String {
+    let mut o = String::new();
+    o.push_str(
+        "## 10. Power balance of the reduced model\n\n\
+         The power of the equations the modes see, Σ_r u_r (F_r + F*_r), without the input \
+         power and the `dissipative` effects, reduced modulo exact time derivatives and \
+         integration by parts in x. A consistent model leaves nothing: every term below does \
+         work that no kinetic or potential energy accounts for.\n\n",
+    );
+    match &pa.accepted {
+        Some(a) => {
+            let _ = writeln!(
+                o,
+                "The spec accepts a residual of order {} and higher ({file}:{}): {}\n",
+                a.order,
+                at_line(source, a.span),
+                a.reason
+            );
+        }
+        None => o.push_str("The spec declares no accepted residual order.\n\n"),
+    }
+    if pa.incomplete {
+        o.push_str(
+            "The audit's step budget ran out: some terms below may be exact derivatives.\n\n",
+        );
+    }
+    if pa.residual.is_empty() {
+        o.push_str("Residual: none.\n");
+        return o;
+    }
+    let _ = writeln!(
+        o,
+        "Residual: {} terms, leading order {}; {} above the accepted order.\n",
+        pa.residual.len(),
+        pa.leading().unwrap_or_default(),
+        pa.unaccepted().len()
+    );
+    for t in &pa.residual {
+        let _ = writeln!(o, "- {}", residual_line(dv, pa, t, file, source));
+    }
+    o
+}

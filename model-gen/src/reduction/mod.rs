@@ -1,7 +1,9 @@
 //! Reduction: order-of-magnitude pruning with its audit (`prune`), the pruned equations
 //! (`equation`), spec-directed eliminations (`eliminate`) and the effect markers that
-//! classify terms (`effects`).
+//! classify terms (`effects`); `audit` holds the reduced model's power balance against the
+//! pruning rules.
 
+pub mod audit;
 pub mod effects;
 pub mod eliminate;
 pub mod equation;

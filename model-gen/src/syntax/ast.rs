@@ -215,6 +215,9 @@ pub enum ItemKind {
     Dissipative(Vec<Ident>),
     /// `fractional EFFECT`: the effect carrying the fractional damping operator.
     Fractional(Ident),
+    /// `residual order N "reason"`: the power-balance residual the spec accepts (terms of
+    /// order N or higher), so that a deliberate inconsistency is stated.
+    ResidualOrder { order: Order, reason: String },
     /// `order ATOM = N "reason"`: explicit override of an atom's order.
     OrderOverride {
         atom: Expr,

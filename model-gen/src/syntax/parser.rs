@@ -50,6 +50,7 @@ pub const STATEMENT_KEYWORDS: &[&str] = &[
     "variant",
     "dissipative",
     "fractional",
+    "residual",
 ];
 
 const SUPPORTS: &[&str] = &["clamped", "pinned", "fixed", "free"];
@@ -574,6 +575,7 @@ impl<'s> Parser<'s> {
             "solve" => self.solve()?,
             "effect" => self.effect()?,
             "order" => self.order_override()?,
+            "residual" => self.residual_order()?,
             "variant" | "dissipative" | "fractional" => self.runtime_statement(word)?,
             _ => return Err(self.unknown_statement(t)),
         };
@@ -1082,6 +1084,15 @@ impl<'s> Parser<'s> {
             effects.push(self.ident("an effect name")?);
         }
         Ok(ItemKind::Dissipative(effects))
+    }
+
+    /// `'residual' 'order' INT STRING`
+    fn residual_order(&mut self) -> PResult<ItemKind> {
+        self.bump();
+        self.expect_word("order")?;
+        let order = self.int("residual order")?;
+        let reason = self.reason("residual order")?;
+        Ok(ItemKind::ResidualOrder { order, reason })
     }
 
     /// `'order' expr '=' INT STRING`

@@ -205,6 +205,9 @@ pub struct CurvatureGap {
     /// Bending energy ½∫EIψ'² (J) and its share the model's ½∫EI v''² misses.
     pub energy: f64,
     pub energy_missing: f64,
+    /// The tip's foreshortening u_f(L) = ∫(cos ψ − 1) ds (m), whose axial inertia the
+    /// foreshortening arm neglects.
+    pub tip_foreshortening: f64,
 }
 
 /// [`CurvatureGap`] at each sample of the same run as [`tip_history`].
@@ -234,6 +237,7 @@ pub fn curvature_history(
                 gap.max_cubic = gap.max_cubic.max((k - v2).abs());
                 gap.energy += 0.5 * el.beam.ei * el.g.w[i] * k * k;
                 gap.energy_missing += 0.5 * el.beam.ei * el.g.w[i] * (k * k - v2 * v2);
+                gap.tip_foreshortening += el.g.w[i] * (p.cos() - 1.0);
             }
             gap
         },

@@ -65,8 +65,8 @@ fn spinup_table() {
         );
     }
     println!();
-    println!("| Ωs | max tip slope ψ (rad) | max |ψ'| (1/m) | max |ψ' − v''| (1/m) | its share of max |ψ'| | missing bending energy / energy, at the energy's peak |");
-    println!("|---|---|---|---|---|---|");
+    println!("| Ωs | max slope ψ (rad) | max |ψ'| (1/m) | max |ψ' − v''| (1/m) | its share of max |ψ'| | missing bending energy / energy, at the energy's peak | max |u_f(L)| (m) | max |ü_f(L)| (m/s²) |");
+    println!("|---|---|---|---|---|---|---|---|");
     for omega in [10.0, 4.0] {
         let h = elastica_reference::curvature_history(&beam(omega), 8, 24, DURATION, EVERY, 20)
             .expect("elastica");
@@ -83,9 +83,18 @@ fn spinup_table() {
             .max_by(|a, b| a.1.energy.total_cmp(&b.1.energy))
             .map(|(_, g)| g.energy_missing / g.energy)
             .unwrap_or(0.0);
+        // The foreshortening's axial acceleration at the tip, by central differences of
+        // the samples, against the centrifugal acceleration there, Ω² L.
+        let uf: Vec<f64> = h.iter().map(|(_, g)| g.tip_foreshortening).collect();
+        let acc = uf
+            .windows(3)
+            .map(|w| ((w[2] - 2.0 * w[1] + w[0]) / (EVERY * EVERY)).abs())
+            .fold(0.0, f64::max);
+        let max_uf = uf.iter().fold(0.0_f64, |m, u| m.max(u.abs()));
         println!(
-            "| {omega} | {slope:.4} | {curv:.4e} | {cubic:.3e} | {:.2e} | {at_peak:.2e} |",
-            cubic / curv
+            "| {omega} | {slope:.4} | {curv:.4e} | {cubic:.3e} | {:.2e} | {at_peak:.2e} | {max_uf:.3e} | {acc:.3e} ({:.1e} of Ω²L) |",
+            cubic / curv,
+            acc / (omega * omega * 10.0)
         );
         // v'' = ψ' cos ψ: the gap is ψ'(1 − cos ψ) ≤ |ψ'| ψ²/2 pointwise.
         assert!(cubic <= curv * slope * slope / 2.0 * (1.0 + 1e-9));

@@ -117,7 +117,7 @@ fn power_audit(
     let file = path.display().to_string();
     let spec = model_gen::syntax::parser::parse(source)
         .map_err(|d| Failure(1, model_gen::render_all(&d, &file, source)))?;
-    model_gen::reduction::audit::run(&spec, dv).map_err(|d| Failure(1, d.render(&file, source)))
+    Ok(model_gen::reduction::audit::run(&spec, dv))
 }
 
 fn discretize(

@@ -25,7 +25,6 @@ use crate::pipeline::Derivation;
 use crate::reduction::equation::PrunedEquation;
 use crate::reduction::prune::{Audit, Dropped};
 use crate::syntax::ast::{ItemKind, Span, Spec};
-use crate::syntax::diagnostic::Diagnostic;
 use num_traits::{One, Signed, Zero};
 use std::collections::BTreeMap;
 
@@ -108,7 +107,7 @@ pub fn accepted(spec: &Spec) -> Option<Accepted> {
 
 /// The power-balance audit of a derivation; `spec` supplies the `dissipative` effects and
 /// the accepted residual order.
-pub fn run(spec: &Spec, dv: &Derivation) -> Result<PowerAudit, Diagnostic> {
+pub fn run(spec: &Spec, dv: &Derivation) -> PowerAudit {
     let model = &dv.model;
     let dissipative: Vec<Sym> = spec
         .items
@@ -192,12 +191,12 @@ pub fn run(spec: &Spec, dv: &Derivation) -> Result<PowerAudit, Diagnostic> {
             )
         })
         .collect();
-    Ok(PowerAudit {
+    PowerAudit {
         residual,
         accepted,
         kinematic_rules,
         incomplete: red.exhausted,
-    })
+    }
 }
 
 /// u_r (F_r + F*_r), integrated over the domain for a field equation at x.
@@ -319,7 +318,9 @@ fn rates(m: &Monomial) -> Vec<u8> {
     let mut out = Vec::new();
     visit(m, 1, &mut |a, p| {
         if let Some(r) = time_rank(a).filter(|r| r.0 > 0) {
-            out.extend(std::iter::repeat_n(r.0, p.max(0) as usize));
+            for _ in 0..p.max(0) {
+                out.push(r.0);
+            }
         }
     });
     out.sort_unstable();
@@ -478,9 +479,9 @@ impl<'m> Reducer<'m> {
     /// One step: an expression equal to `m` modulo exact derivatives, or None if `m` is in
     /// normal form.
     fn rewrite(&self, m: &Monomial) -> Option<Expr> {
-        for (i, (a, _)) in m.0.iter().enumerate() {
-            if let Atom::Integral(ig) = a {
-                if let Some(e) = self.by_parts_x(&ig.f) {
+        for (i, (a, p)) in m.0.iter().enumerate() {
+            if let (Atom::Integral(ig), 1..) = (a, p) {
+                if let Some(e) = self.by_parts_x(&ig.f).or_else(|| self.swap_outboard(&ig.f)) {
                     return Some(e.mul_monomial(&without(m, i), &int(1)));
                 }
             }
@@ -497,6 +498,9 @@ impl<'m> Reducer<'m> {
         | [(Atom::Var(_), _), (Atom::Outboard(g), 1)] = f.0.as_slice()
         {
             let p = f.power_of(&Atom::Var(self.d.var));
+            if p < 0 {
+                return None;
+            }
             let x = Monomial(vec![(Atom::Var(self.d.var), p + 1)]);
             return Some(Expr::term(int(1) / int(p as i64 + 1), x.mul(&g.f)).integrate(&self.d));
         }
@@ -536,6 +540,35 @@ impl<'m> Reducer<'m> {
             .sub(&self.model.apply_root_bcs(&f_low.at(Point::Lo, &self.d)));
         let inv = Coef::one() / q;
         Some(bnd.sub(&others.integrate(&self.d)).scale(&inv))
+    }
+
+    /// ∫ f ∫_x^L g dξ dx = ∫f ∫g − ∫ g ∫_x^L f dξ dx (the order of integration swapped),
+    /// applied when g ranks above f, so that of the two equal forms one is kept.
+    fn swap_outboard(&self, f: &Monomial) -> Option<Expr> {
+        let [oi] =
+            f.0.iter()
+                .enumerate()
+                .filter(|(_, (a, _))| matches!(a, Atom::Outboard(_)))
+                .map(|(i, _)| i)
+                .collect::<Vec<_>>()[..]
+        else {
+            return None;
+        };
+        let (Atom::Outboard(g), 1) = &f.0[oi] else {
+            return None;
+        };
+        let rest = without(f, oi);
+        if g.f <= rest || rest.is_one() {
+            return None;
+        }
+        let whole = |h: &Monomial| Expr::term(Coef::one(), h.clone()).integrate(&self.d);
+        let swapped = Expr::term(Coef::one(), g.f.clone())
+            .mul(&Expr::term(Coef::one(), rest.clone()).outboard(&self.d));
+        Some(
+            whole(&rest)
+                .mul(&whole(&g.f))
+                .sub(&swapped.integrate(&self.d)),
+        )
     }
 
     /// `m` integrated by parts once in time on its highest-ranked derivative, when that
@@ -628,6 +661,9 @@ impl<'m> Reducer<'m> {
             }
         }
         let arg = arg?;
+        if n_sin < 0 || n_cos < 0 {
+            return None;
+        }
         let parts = arg.collect(low);
         if parts.keys().any(|k| *k != 0 && *k != 1) {
             return None;

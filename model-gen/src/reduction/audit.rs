@@ -15,7 +15,7 @@
 //! The reduction is a normal form: a monomial whose highest-ranked time derivative appears
 //! once is integrated by parts (m ≡ m - d/dt(m↓)/q), when that leaves only lower-ranked
 //! terms; integrals are first integrated by parts in x the same way, their boundary terms
-//! kept. The map is linear and memoized per monomial, so each equation's share is computed
+//! kept, and an outboard integral inside an integral is put in one order of integration. The map is linear and memoized per monomial, so each equation's share is computed
 //! alone and the shares add up; a step budget bounds the work.
 
 use crate::algebra::expr::{int, sin_of, Atom, Coef, Domain, Expr, Monomial, Point, Sym};
@@ -530,7 +530,7 @@ impl<'m> Reducer<'m> {
             o.0.iter()
                 .filter_map(|(a, _)| space_rank(a))
                 .max()
-                .map_or(true, |r| r < lead)
+                .is_none_or(|r| r < lead)
         });
         if !lower {
             return None;
@@ -609,7 +609,7 @@ impl<'m> Reducer<'m> {
                     top = top.max(Some(r));
                 }
             });
-            ok &= top.map_or(true, |r| r < rank);
+            ok &= top.is_none_or(|r| r < rank);
         }
         if !ok {
             return None;

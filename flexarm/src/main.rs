@@ -90,6 +90,30 @@ enum Command {
         #[command(flatten)]
         basis: BasisArg,
     },
+    /// Work-precision study of a scene over every accuracy knob (model, modes, integrator ×
+    /// tolerance, effects, fractional kernel), errors against the scene's `[study]
+    /// reference` or the most refined setting; writes study.md, study.json and SVG plots.
+    Study {
+        scene: String,
+        /// Name the cheapest setting whose max relative error is at most TOL.
+        #[arg(long, value_name = "TOL")]
+        target: Option<f64>,
+        /// Knobs to sweep (model, modes, solver, grid, effects, kernel; default: all).
+        #[arg(long, value_delimiter = ',', value_name = "KNOB,...")]
+        knobs: Vec<String>,
+        /// Output directory (default: runs/study/SCENE).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Timed runs per setting (the median counts).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Channels to compare (default: the reference's, or the tip deflections).
+        #[arg(long, value_delimiter = ',', value_name = "CHANNEL,...")]
+        channels: Vec<String>,
+        /// No progress bar on standard error.
+        #[arg(long)]
+        no_progress: bool,
+    },
     /// List the example scenes.
     Scenes,
     /// List the compiled models: variants, coordinates, fields, parameters, effects.
@@ -157,6 +181,15 @@ fn cli() -> ExitCode {
         Command::Modes { scene, basis, json } => cmd_modes(&scene, (&basis).into(), json),
         Command::Linearize { scene, out, basis } => cmd_linearize(&scene, out, (&basis).into()),
         Command::Effects { scene, basis } => cmd_effects(&scene, (&basis).into()),
+        Command::Study {
+            scene,
+            target,
+            knobs,
+            out,
+            repeats,
+            channels,
+            no_progress,
+        } => cmd_study(&scene, target, &knobs, out, repeats, channels, !no_progress),
         Command::Scenes => cmd_scenes(),
         Command::Models => {
             print!("{}", model_runtime::registry::listing());
@@ -183,7 +216,6 @@ fn example(name: &str) -> Option<(&'static str, &'static str)> {
 
 /// A scene argument's text and the file name its messages use: a scene file, or the name
 /// of an embedded example.
-#[cfg_attr(not(feature = "preview"), allow(dead_code))]
 fn scene_source(arg: Option<&str>) -> Result<(String, String), Failure> {
     let arg = arg.unwrap_or("default");
     let path = Path::new(arg);
@@ -439,6 +471,63 @@ fn cmd_effects(scene: &str, basis: Basis) -> Result<(), Failure> {
         .map_err(|e| Failure(format!("error: {}: {e}", path.display())))?;
     let plot = driver::effects::write_plot(&study)?;
     println!("\n(written to {} and {})", path.display(), plot.display());
+    Ok(())
+}
+
+fn cmd_study(
+    scene: &str,
+    target: Option<f64>,
+    knobs: &[String],
+    out: Option<PathBuf>,
+    repeats: usize,
+    channels: Vec<String>,
+    progress: bool,
+) -> Result<(), Failure> {
+    use model_runtime::study;
+    let fail = |e: study::StudyError| Failure(format!("error: {e}"));
+    if let Some(t) = target.filter(|t| !(t.is_finite() && *t > 0.0)) {
+        return Err(Failure(format!(
+            "error: --target {t}: give a positive relative error, e.g. 1e-3"
+        )));
+    }
+    let (text, file) = scene_source(Some(scene))?;
+    let knobs = if knobs.is_empty() {
+        study::Knob::ALL.to_vec()
+    } else {
+        knobs
+            .iter()
+            .map(|k| study::Knob::parse(k))
+            .collect::<Result<_, _>>()
+            .map_err(fail)?
+    };
+    let stem = Path::new(&file)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scene".into());
+    let options = study::StudyOptions {
+        knobs,
+        target,
+        out: out.unwrap_or_else(|| PathBuf::from("runs/study").join(stem)),
+        repeats,
+        progress,
+        channels: (!channels.is_empty()).then_some(channels),
+    };
+    eprintln!(
+        "study of {file}: knobs {}, {} timed runs per setting",
+        options
+            .knobs
+            .iter()
+            .map(|k| k.name())
+            .collect::<Vec<_>>()
+            .join(", "),
+        options.repeats
+    );
+    let report = study::study(&text, &file, &options).map_err(fail)?;
+    print!("{}", study::render_markdown(&report));
+    println!(
+        "\n(written to {}: study.md, study.json, work_precision_wall.svg, work_precision_rhs.svg)",
+        report.out.display()
+    );
     Ok(())
 }
 

@@ -35,6 +35,7 @@ const TOP_KEYS: &[&str] = &[
     "output",
     "validity",
     "limits",
+    "study",
 ];
 const PROFILE_KINDS: &[&str] = &[
     "constant",
@@ -613,6 +614,7 @@ fn resolve(cx: &mut Cx, root: &Section, file: &str, models: &[ModelInfo]) -> Opt
     let output = resolve_output(cx, root, file);
     let validity = resolve_validity(cx, root);
     let limits = resolve_limits(cx, root);
+    let study = resolve_study(cx, root, file);
 
     let initial = initial?;
     if let (Some(effects), Some(prescribed)) = (&effects, &prescribed_specs) {
@@ -672,6 +674,7 @@ fn resolve(cx: &mut Cx, root: &Section, file: &str, models: &[ModelInfo]) -> Opt
         output: output?,
         validity: validity?,
         limits: limits?,
+        study: study?,
         locations: std::mem::take(&mut cx.located),
     })
 }
@@ -707,6 +710,33 @@ fn resolve_limits(cx: &mut Cx, root: &Section) -> Option<Limits> {
         max_samples: max_samples?,
         max_output_mb: max_output_mb?,
         max_memory_mb: max_memory_mb?,
+    })
+}
+
+/// `[study] reference = "file.csv"`, resolved against the scene file's folder.
+fn resolve_study(cx: &mut Cx, root: &Section, file: &str) -> Option<StudySettings> {
+    let Some((key_span, v)) = root.get("study") else {
+        return Some(StudySettings::default());
+    };
+    let sec = cx.table("study", key_span, v, "[study]".to_string())?;
+    cx.check_keys(&sec, &["reference"]);
+    let Some(r) = sec.value("reference") else {
+        return Some(StudySettings::default());
+    };
+    let name = cx.string("study.reference", r)?;
+    if name.is_empty() {
+        cx.invalid(
+            r.span(),
+            "`study.reference` is empty".to_string(),
+            "give a CSV file with a column t, e.g. \"reference/spinup.csv\"".to_string(),
+        );
+        return None;
+    }
+    cx.located
+        .insert("study.reference".to_string(), cx.at(r.span()));
+    let folder = Path::new(file).parent().unwrap_or(Path::new(""));
+    Some(StudySettings {
+        reference: Some(folder.join(name)),
     })
 }
 

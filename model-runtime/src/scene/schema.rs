@@ -59,6 +59,8 @@ pub struct Scene {
     pub validity: ValiditySettings,
     /// What the run preflight refuses past (`[limits]`).
     pub limits: Limits,
+    /// `flexarm study`'s settings (`[study]`); runs ignore them.
+    pub study: StudySettings,
     /// Where each value was set (`solver.dt`, `parameters.E`, `initial.theta`, ...), so that
     /// errors found after parsing point at the key; a defaulted value has no entry.
     #[serde(skip)]
@@ -180,6 +182,14 @@ pub struct OutputSettings {
     /// Sampling interval of the CSV time series, seconds.
     pub every: f64,
     pub plots: bool,
+}
+
+/// `[study]`: what `flexarm study` measures errors against.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct StudySettings {
+    /// A CSV with a column `t` and output channels (`v_tip`, ...) from an independent
+    /// solution, relative to the scene file's folder as written in the scene.
+    pub reference: Option<PathBuf>,
 }
 
 /// Thresholds of the driver's validity monitor (`[validity]`).

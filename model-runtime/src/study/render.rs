@@ -1,0 +1,148 @@
+//! The study as a Markdown table.
+
+use std::fmt::Write as _;
+
+use super::{damping_text, modes_text, solver_text, Row, StudyReport};
+
+fn sci(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.2e}")
+    } else {
+        "—".into()
+    }
+}
+
+fn ms(x: f64) -> String {
+    if x.is_finite() {
+        format!("{:.3}", x * 1e3)
+    } else {
+        "—".into()
+    }
+}
+
+/// The row's whole setting in words.
+pub fn describe(r: &Row) -> String {
+    let s = &r.setting;
+    let mut text = format!(
+        "{} {} ({}), {}",
+        s.model,
+        modes_text(&s.modes),
+        s.basis,
+        solver_text(&s.solver)
+    );
+    if !s.effects_off.is_empty() {
+        let _ = write!(text, ", without {}", s.effects_off.join(", "));
+    }
+    let _ = write!(text, ", kernel {}", damping_text(&s.damping));
+    text
+}
+
+pub fn render_markdown(s: &StudyReport) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "# Accuracy study of scene `{}` ({})\n",
+        s.scene, s.file
+    );
+    match &s.reference {
+        Some(r) => {
+            let _ = writeln!(
+                out,
+                "Errors against the reference `{r}`; the most refined setting ({}) is {} from it: \
+                 the error no integrator, mode count or kernel of this model removes.\n",
+                s.refined.label,
+                sci(s.refined_error.unwrap_or(f64::NAN))
+            );
+        }
+        None => {
+            let _ = writeln!(
+                out,
+                "**Self-referenced**: the scene names no `[study] reference`, so errors are \
+                 against the study's most refined setting ({}); they measure the knobs, not \
+                 the model's distance from the truth.\n",
+                s.refined.label
+            );
+        }
+    }
+    let _ = writeln!(
+        out,
+        "Error: |channel − reference| over max |reference| on {}, at the end, max and RMS \
+         over the history (the worst channel). Wall: the integration's wall time, median of \
+         the repeats (min–max). Ops/RHS: generated operations of one right-hand side. \
+         ★: on the Pareto front (error against wall time).\n",
+        s.channels.join(", ")
+    );
+    if let Some(t) = &s.target {
+        match t.row {
+            Some(i) => {
+                let r = &s.rows[i];
+                let _ = writeln!(
+                    out,
+                    "**Target {:e}**: the cheapest setting that meets it is **{}** (max error \
+                     {}, wall {} ms).",
+                    t.target,
+                    describe(r),
+                    sci(r.error_max),
+                    ms(r.wall_median_s)
+                );
+                for (name, e) in &t.sources {
+                    let _ = writeln!(out, "- {name}: {}", sci(*e));
+                }
+                if let Some(d) = &t.dominant {
+                    let _ = writeln!(out, "\nThe dominant error source: {d}.\n");
+                }
+            }
+            None => {
+                let _ = writeln!(
+                    out,
+                    "**Target {:e}: no setting meets it.** The least error reached is {}{}.\n",
+                    t.target,
+                    sci(t.best_error),
+                    t.best_row
+                        .map(|i| format!(" ({})", describe(&s.rows[i])))
+                        .unwrap_or_default()
+                );
+            }
+        }
+    }
+    let _ = writeln!(
+        out,
+        "| knob | setting | error end | error max | error RMS | wall (ms) | steps (rejected) | RHS | Jacobians | LU | ops/RHS | |"
+    );
+    let _ = writeln!(out, "|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|");
+    for r in &s.rows {
+        if !r.completed() {
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | | | | | | | | | |",
+                r.setting.knob.name(),
+                r.setting.label,
+                r.status
+            );
+            continue;
+        }
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {} | {} ({}–{}) | {} ({}) | {} | {} | {} | {} | {} |",
+            r.setting.knob.name(),
+            r.setting.label,
+            sci(r.error_end),
+            sci(r.error_max),
+            sci(r.error_l2),
+            ms(r.wall_median_s),
+            ms(r.wall_min_s),
+            ms(r.wall_max_s),
+            r.steps,
+            r.rejected_steps,
+            r.rhs_evals,
+            r.jacobian_evals,
+            r.lu_factorizations,
+            r.ops_per_rhs,
+            if r.pareto { "★" } else { "" }
+        );
+    }
+    for n in &s.notes {
+        let _ = writeln!(out, "\nNote: {n}");
+    }
+    out
+}

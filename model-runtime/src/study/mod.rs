@@ -162,10 +162,18 @@ pub struct Setting {
 }
 
 impl Setting {
+    /// Equal settings on one line are one run; on two lines (the scene's own setting
+    /// is a point of the modes line and of its integrator's line) each line keeps it.
     fn key(&self) -> String {
         format!(
-            "{}|{:?}|{}|{:?}|{:?}|{:?}",
-            self.model, self.modes, self.basis, self.solver, self.damping, self.effects_off
+            "{}|{}|{:?}|{}|{:?}|{:?}|{:?}",
+            self.series,
+            self.model,
+            self.modes,
+            self.basis,
+            self.solver,
+            self.damping,
+            self.effects_off
         )
     }
 
@@ -246,6 +254,8 @@ pub struct StudyReport {
     /// The reference file, or `None`: self-referenced (the most refined run below).
     pub reference: Option<String>,
     pub self_referenced: bool,
+    /// The scene's damping is fractional (the kernel's tolerance is a knob).
+    pub fractional: bool,
     /// The most refined setting; without a reference file it is the reference.
     pub refined: Setting,
     /// Its error against the reference file (the model's own error), when there is one.
@@ -381,6 +391,7 @@ pub fn study(source: &str, file: &str, options: &StudyOptions) -> Result<StudyRe
         scene: base.name.clone(),
         file: file.to_string(),
         self_referenced: reference_name.is_none(),
+        fractional,
         reference: reference_name,
         refined,
         refined_error,
@@ -427,11 +438,15 @@ fn refined_setting(base: &Scene, fractional: bool) -> Result<Setting, StudyError
         knob: Knob::Modes,
         series: "refined".into(),
         label: format!(
-            "{} {}, {}, kernel {}",
+            "{} {}, {}{}",
             base.model,
             modes_text(&modes),
             solver_text(&solver),
-            damping_text(&damping)
+            if fractional {
+                format!(", kernel {}", damping_text(&damping))
+            } else {
+                String::new()
+            }
         ),
         model: base.model.clone(),
         modes,

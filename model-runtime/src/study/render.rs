@@ -21,7 +21,7 @@ fn ms(x: f64) -> String {
 }
 
 /// The row's whole setting in words.
-pub fn describe(r: &Row) -> String {
+pub fn describe(r: &Row, fractional: bool) -> String {
     let s = &r.setting;
     let mut text = format!(
         "{} {} ({}), {}",
@@ -33,7 +33,9 @@ pub fn describe(r: &Row) -> String {
     if !s.effects_off.is_empty() {
         let _ = write!(text, ", without {}", s.effects_off.join(", "));
     }
-    let _ = write!(text, ", kernel {}", damping_text(&s.damping));
+    if fractional {
+        let _ = write!(text, ", kernel {}", damping_text(&s.damping));
+    }
     text
 }
 
@@ -81,7 +83,7 @@ pub fn render_markdown(s: &StudyReport) -> String {
                     "**Target {:e}**: the cheapest setting that meets it is **{}** (max error \
                      {}, wall {} ms).",
                     t.target,
-                    describe(r),
+                    describe(r, s.fractional),
                     sci(r.error_max),
                     ms(r.wall_median_s)
                 );
@@ -99,7 +101,7 @@ pub fn render_markdown(s: &StudyReport) -> String {
                     t.target,
                     sci(t.best_error),
                     t.best_row
-                        .map(|i| format!(" ({})", describe(&s.rows[i])))
+                        .map(|i| format!(" ({})", describe(&s.rows[i], s.fractional)))
                         .unwrap_or_default()
                 );
             }

@@ -1,0 +1,269 @@
+//! Issue 14's remaining hard cases (`scenes/hard/`): damping extremes and discontinuous
+//! inputs. Each runs at three steps h, h/2, h/4 and the test asserts the observed order of
+//! the whole history's differences, log2(|r_h − r_h/2| / |r_h/2 − r_h/4|), against the
+//! order theory gives for the method and the scene, not merely that the run finished.
+//! The overdamped case also holds its linearization against the closed form of
+//! stiffness-proportional damping, and two cases report their mode-count refinement.
+
+use std::path::{Path, PathBuf};
+
+use model_runtime::driver::{self, RunOptions, RunStatus};
+use model_runtime::model::Basis;
+use model_runtime::scene::{Scene, Solver};
+
+fn hard(file: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes/hard")
+        .join(file)
+}
+
+fn load(file: &str, edit: impl Fn(String) -> String) -> Scene {
+    model_runtime::registry::install(models::MODELS);
+    let path = hard(file);
+    let text = edit(std::fs::read_to_string(&path).expect("scene"));
+    driver::parse(&text, &path.display().to_string())
+        .unwrap_or_else(|e| panic!("{file}:\n{}", e.render()))
+}
+
+/// Run into `dir`; every CSV value finite; the named columns.
+fn run(mut s: Scene, dir: &Path, columns: &[&str]) -> (Vec<Vec<f64>>, driver::Summary) {
+    s.output.dir = dir.to_path_buf();
+    s.output.plots = false;
+    let r = driver::run_scene(&s, &RunOptions::default())
+        .unwrap_or_else(|e| panic!("{} failed: {e}", s.name));
+    assert_eq!(r.summary.status, RunStatus::Completed);
+    let text = std::fs::read_to_string(r.dir.join("timeseries.csv")).expect("csv");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().expect("number")).collect();
+            assert!(v.iter().all(|x| x.is_finite()), "non-finite value: {l}");
+            v
+        })
+        .collect();
+    let cols = columns
+        .iter()
+        .map(|c| {
+            let j = header
+                .iter()
+                .position(|h| h == c)
+                .unwrap_or_else(|| panic!("no column {c}"));
+            rows.iter().map(|r| r[j]).collect()
+        })
+        .collect();
+    (cols, r.summary)
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Observed orders per column from runs at the three solvers.
+fn orders(file: &str, solvers: [Solver; 3], columns: &[&str], tmp: &Path) -> Vec<f64> {
+    let runs: Vec<Vec<Vec<f64>>> = solvers
+        .iter()
+        .enumerate()
+        .map(|(k, &solver)| {
+            let mut s = load(file, |t| t);
+            s.solver = solver;
+            run(s, &tmp.join(format!("{file}-{k}")), columns).0
+        })
+        .collect();
+    columns
+        .iter()
+        .enumerate()
+        .map(|(c, name)| {
+            let d1 = max_diff(&runs[0][c], &runs[1][c]);
+            let d2 = max_diff(&runs[1][c], &runs[2][c]);
+            let p = (d1 / d2).log2();
+            println!("{file} {name}: differences {d1:.3e}, {d2:.3e}; observed order {p:.3}");
+            p
+        })
+        .collect()
+}
+
+fn rk4(h: f64) -> [Solver; 3] {
+    [h, h / 2.0, h / 4.0].map(|dt| Solver::Rk4 { dt })
+}
+
+/// α < 1: the fractional operator's piecewise-quadratic history is O(h^(3−α))
+/// (docs/fractional-damping.md), so RK4 converges at 3 − α at the least; at α = 0.05 the
+/// operator's error constant is small and RK4's own fourth order shows at these steps.
+#[test]
+fn fractional_damping_near_alpha_0_converges_at_least_at_3_minus_alpha() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    for p in orders(
+        "damping_alpha_005.toml",
+        rk4(2e-3),
+        &["v_tip", "w_tip"],
+        tmp.path(),
+    ) {
+        assert!((2.85..4.3).contains(&p), "order {p}");
+    }
+}
+
+#[test]
+fn fractional_damping_near_alpha_1_converges_at_3_minus_alpha() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    for p in orders(
+        "damping_alpha_0999.toml",
+        rk4(2e-3),
+        &["v_tip", "w_tip"],
+        tmp.path(),
+    ) {
+        assert!((1.8..2.25).contains(&p), "order {p} (3 - alpha = 2.001)");
+    }
+}
+
+/// α = 1 is Kelvin–Voigt: no memory, D¹q = q̇ is a state, RK4 keeps order 4.
+#[test]
+fn kelvin_voigt_damping_keeps_fourth_order() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    for p in orders(
+        "damping_kelvin_voigt.toml",
+        rk4(2e-3),
+        &["v_tip", "w_tip"],
+        tmp.path(),
+    ) {
+        assert!((3.8..5.0).contains(&p), "order {p}");
+    }
+}
+
+/// κ = 0.1 s overdamps the first mode. Kelvin–Voigt damping E κ ∂ₜ of the bending
+/// stiffness is stiffness-proportional, C = κK, so a mode of undamped frequency ω gets
+/// ζ = κω/2 and, overdamped, the real eigenvalues −ω(ζ ± √(ζ² − 1)). The damped
+/// linearization has them (ω from the undamped one), and generalized-α, unconditionally
+/// stable with the highest mode at −κω_max² ≈ −2.4e5 1/s, converges at order 2.
+#[test]
+fn overdamped_first_mode_is_real_and_generalized_alpha_converges_at_second_order() {
+    let undamped = load("overdamped.toml", |t| t.replace("kappa = 0.1", "kappa = 0.0"));
+    let (_, lin) = driver::linearize_scene(&undamped, Basis::Eigenfunctions).expect("lin");
+    let fr = driver::natural_frequencies(&lin).expect("frequencies");
+    let omega1 = fr
+        .frequencies_rad_s
+        .iter()
+        .copied()
+        .find(|w| *w > 1.0)
+        .expect("a flexible mode");
+    let zeta = 0.1 * omega1 / 2.0;
+    assert!(zeta > 1.0, "zeta = {zeta}");
+    let (_, lin) = driver::linearize_scene(&load("overdamped.toml", |t| t), Basis::Eigenfunctions)
+        .expect("lin");
+    let damped = driver::natural_frequencies(&lin).expect("eigenvalues");
+    for lambda in [
+        -omega1 * (zeta - (zeta * zeta - 1.0).sqrt()),
+        -omega1 * (zeta + (zeta * zeta - 1.0).sqrt()),
+    ] {
+        let nearest = damped
+            .state_space_eigenvalues
+            .iter()
+            .min_by(|a, b| {
+                (a.0 - lambda)
+                    .hypot(a.1)
+                    .total_cmp(&(b.0 - lambda).hypot(b.1))
+            })
+            .expect("eigenvalues");
+        println!("omega1 = {omega1:.4} rad/s, zeta = {zeta:.4}: predicted {lambda:.4}, linearization {nearest:?}");
+        assert!(nearest.1.abs() <= 1e-9 * lambda.abs(), "overdamped: real, got {nearest:?}");
+        assert!((nearest.0 - lambda).abs() <= 5e-3 * lambda.abs(), "{nearest:?} vs {lambda}");
+    }
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let ga = [2e-3, 1e-3, 5e-4].map(|dt| Solver::GeneralizedAlpha { dt, rho_inf: 0.8 });
+    for p in orders("overdamped.toml", ga, &["v_tip", "w_tip"], tmp.path()) {
+        assert!((1.85..2.2).contains(&p), "order {p}");
+    }
+}
+
+/// No base damping: RK4's fourth order, and the hub keeps its rate after the pulse up to
+/// what the flexible modes exchange with it.
+#[test]
+fn base_damping_zero_converges_at_fourth_order() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    for p in orders(
+        "base_undamped.toml",
+        rk4(1e-3),
+        &["theta", "v_tip", "w_tip"],
+        tmp.path(),
+    ) {
+        assert!((3.8..4.4).contains(&p), "order {p}");
+    }
+}
+
+/// The torque jumps at three breakpoints; the integrators stop there, so RK4 keeps order 4
+/// (stepping across a jump would give order 1 in the state). Inside the ordering: no
+/// validity warning.
+#[test]
+fn bang_bang_at_the_highest_amplitude_keeps_fourth_order_inside_the_ordering() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    for p in orders(
+        "bang_bang_max.toml",
+        rk4(1e-3),
+        &["theta", "v_tip", "w_tip"],
+        tmp.path(),
+    ) {
+        assert!((3.8..4.4).contains(&p), "order {p}");
+    }
+    let (_, summary) = run(load("bang_bang_max.toml", |t| t), &tmp.path().join("as_is"), &[]);
+    let ratio = summary.validity.max_deflection_ratio.expect("deflection ratio");
+    println!(
+        "bang_bang_max: max |field|/L = {ratio:.4}, warnings {:?}",
+        summary.warnings
+    );
+    assert!(ratio < 0.1, "{ratio}");
+    assert!(ratio > 0.08, "the highest amplitude inside: {ratio}");
+    assert!(summary.warnings.is_empty(), "{:?}", summary.warnings);
+}
+
+/// 201 breakpoints, a kink in the torque at each: fourth order all the same.
+#[test]
+fn input_table_with_many_breakpoints_keeps_fourth_order() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    for p in orders(
+        "input_table_many.toml",
+        rk4(1e-3),
+        &["theta", "v_tip", "w_tip"],
+        tmp.path(),
+    ) {
+        assert!((3.8..4.4).contains(&p), "order {p}");
+    }
+}
+
+/// Mode-count refinement of the discontinuous-input cases: the history's change from N to
+/// the next compiled N shrinks as N grows (the eigenfunction expansion converges).
+#[test]
+fn mode_count_refinement_of_the_discontinuous_inputs() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    model_runtime::registry::install(models::MODELS);
+    let counts: Vec<usize> = model_runtime::registry::find_model("flexible_arm")
+        .expect("model")
+        .variants
+        .iter()
+        .map(|v| v.modes_map()["v"])
+        .filter(|&n| n >= 2)
+        .collect();
+    assert!(counts.len() >= 3, "compiled: {counts:?}");
+    for file in ["bang_bang_max.toml", "input_table_many.toml"] {
+        let runs: Vec<Vec<f64>> = counts
+            .iter()
+            .map(|&n| {
+                let s = load(file, |t| {
+                    t.replace(
+                        "modes = { v = 4, w = 4 }",
+                        &format!("modes = {{ v = {n}, w = {n} }}"),
+                    )
+                });
+                run(s, &tmp.path().join(format!("{file}-{n}")), &["v_tip"]).0[0].clone()
+            })
+            .collect();
+        let diffs: Vec<f64> = runs.windows(2).map(|w| max_diff(&w[0], &w[1])).collect();
+        println!("{file}: v_tip change between mode counts {counts:?}: {diffs:?}");
+        for w in diffs.windows(2) {
+            assert!(w[1] < w[0], "{file}: {diffs:?}");
+        }
+    }
+}

@@ -141,7 +141,9 @@ fn kelvin_voigt_damping_keeps_fourth_order() {
 /// stable with the highest mode at −κω_max² ≈ −2.4e5 1/s, converges at order 2.
 #[test]
 fn overdamped_first_mode_is_real_and_generalized_alpha_converges_at_second_order() {
-    let undamped = load("overdamped.toml", |t| t.replace("kappa = 0.1", "kappa = 0.0"));
+    let undamped = load("overdamped.toml", |t| {
+        t.replace("kappa = 0.1", "kappa = 0.0")
+    });
     let (_, lin) = driver::linearize_scene(&undamped, Basis::Eigenfunctions).expect("lin");
     let fr = driver::natural_frequencies(&lin).expect("frequencies");
     let omega1 = fr
@@ -169,8 +171,14 @@ fn overdamped_first_mode_is_real_and_generalized_alpha_converges_at_second_order
             })
             .expect("eigenvalues");
         println!("omega1 = {omega1:.4} rad/s, zeta = {zeta:.4}: predicted {lambda:.4}, linearization {nearest:?}");
-        assert!(nearest.1.abs() <= 1e-9 * lambda.abs(), "overdamped: real, got {nearest:?}");
-        assert!((nearest.0 - lambda).abs() <= 5e-3 * lambda.abs(), "{nearest:?} vs {lambda}");
+        assert!(
+            nearest.1.abs() <= 1e-9 * lambda.abs(),
+            "overdamped: real, got {nearest:?}"
+        );
+        assert!(
+            (nearest.0 - lambda).abs() <= 5e-3 * lambda.abs(),
+            "{nearest:?} vs {lambda}"
+        );
     }
     let tmp = tempfile::tempdir().expect("tempdir");
     let ga = [2e-3, 1e-3, 5e-4].map(|dt| Solver::GeneralizedAlpha { dt, rho_inf: 0.8 });
@@ -208,8 +216,15 @@ fn bang_bang_at_the_highest_amplitude_keeps_fourth_order_inside_the_ordering() {
     ) {
         assert!((3.8..4.4).contains(&p), "order {p}");
     }
-    let (_, summary) = run(load("bang_bang_max.toml", |t| t), &tmp.path().join("as_is"), &[]);
-    let ratio = summary.validity.max_deflection_ratio.expect("deflection ratio");
+    let (_, summary) = run(
+        load("bang_bang_max.toml", |t| t),
+        &tmp.path().join("as_is"),
+        &[],
+    );
+    let ratio = summary
+        .validity
+        .max_deflection_ratio
+        .expect("deflection ratio");
     println!(
         "bang_bang_max: max |field|/L = {ratio:.4}, warnings {:?}",
         summary.warnings
@@ -234,7 +249,8 @@ fn input_table_with_many_breakpoints_keeps_fourth_order() {
 }
 
 /// Mode-count refinement of the discontinuous-input cases: the history's change from N to
-/// the next compiled N shrinks as N grows (the eigenfunction expansion converges).
+/// the next compiled N shrinks as N grows (the eigenfunction expansion converges), with
+/// ESDIRK at a tolerance far below those changes.
 #[test]
 fn mode_count_refinement_of_the_discontinuous_inputs() {
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -251,12 +267,18 @@ fn mode_count_refinement_of_the_discontinuous_inputs() {
         let runs: Vec<Vec<f64>> = counts
             .iter()
             .map(|&n| {
-                let s = load(file, |t| {
+                let mut s = load(file, |t| {
                     t.replace(
                         "modes = { v = 4, w = 4 }",
                         &format!("modes = {{ v = {n}, w = {n} }}"),
                     )
                 });
+                // RK4 at the scenes' step is past its stability limit from 6 modes on.
+                s.solver = Solver::Esdirk {
+                    rtol: 1e-9,
+                    atol: 1e-11,
+                    max_step: None,
+                };
                 run(s, &tmp.path().join(format!("{file}-{n}")), &["v_tip"]).0[0].clone()
             })
             .collect();

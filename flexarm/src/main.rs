@@ -511,6 +511,7 @@ fn cmd_study(
         repeats,
         progress,
         channels: (!channels.is_empty()).then_some(channels),
+        ..study::StudyOptions::default()
     };
     eprintln!(
         "study of {file}: knobs {}, {} timed runs per setting",

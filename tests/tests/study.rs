@@ -58,6 +58,7 @@ fn options(knobs: &[Knob], target: Option<f64>, out: &Path) -> StudyOptions {
         repeats: 1,
         progress: false,
         channels: None,
+        ..StudyOptions::default()
     }
 }
 

@@ -128,6 +128,10 @@ pub struct StudyOptions {
     /// Channels compared (default: the reference's columns the run has, or without a
     /// reference the `<field>_tip` columns).
     pub channels: Option<Vec<String>>,
+    /// A setting may take at most this many times the scene's own steps (and at least
+    /// 10,000): one that needs more (a badly conditioned basis, an explicit method at its
+    /// stability limit) is reported as stopped at the limit, not run for minutes.
+    pub max_step_ratio: f64,
 }
 
 impl Default for StudyOptions {
@@ -139,6 +143,7 @@ impl Default for StudyOptions {
             repeats: 3,
             progress: false,
             channels: None,
+            max_step_ratio: 20.0,
         }
     }
 }
@@ -294,14 +299,28 @@ pub fn study(source: &str, file: &str, options: &StudyOptions) -> Result<StudyRe
         damping: base.damping,
         effects_off: vec![],
     };
-    let probe = run_once(&base_setting, source, file, &base, &runs_dir.join("base"))?;
+    let probe = run_once(
+        &base_setting,
+        source,
+        file,
+        &base,
+        &runs_dir.join("base"),
+        None,
+    )?;
     let fractional = probe
         .as_ref()
         .map(|(s, _)| s.damping.law == "fractional")
         .unwrap_or(false);
 
     let refined = refined_setting(&base, fractional)?;
-    let refined_hist = match run_once(&refined, source, file, &base, &runs_dir.join("refined"))? {
+    let refined_hist = match run_once(
+        &refined,
+        source,
+        file,
+        &base,
+        &runs_dir.join("refined"),
+        None,
+    )? {
         Ok((_, h)) => h,
         Err(why) => {
             return Err(StudyError::Setup(format!(
@@ -367,7 +386,19 @@ pub fn study(source: &str, file: &str, options: &StudyOptions) -> Result<StudyRe
     };
 
     let settings = settings(&base, source, file, &options.knobs, fractional, &mut notes);
-    let rows = run_all(&settings, source, file, &base, &runs_dir, options, &measure)?;
+    let cap = probe
+        .as_ref()
+        .ok()
+        .map(|(s, _)| ((s.steps as f64 * options.max_step_ratio) as u64).max(10_000));
+    if let Some(c) = cap {
+        notes.push(format!(
+            "each setting may take at most {c} steps ({} times the scene's own)",
+            options.max_step_ratio
+        ));
+    }
+    let rows = run_all(
+        &settings, source, file, &base, &runs_dir, options, &measure, cap,
+    )?;
     let mut rows = rows;
     mark_pareto(&mut rows);
 
@@ -634,21 +665,27 @@ fn settings(
 }
 
 type Measured = Result<(driver::Summary, History), String>;
+/// A job's (setting, repeat) and what it gave.
+type JobResult = Result<((usize, usize), Measured), StudyError>;
 
-/// One run of a setting into `dir`; a run that fails or a setting the scene refuses is
-/// an `Err(reason)`, output trouble is the study's error.
+/// One run of a setting into `dir`, at most `max_steps` steps; a run that fails or a
+/// setting the scene refuses is an `Err(reason)`, output trouble is the study's error.
 fn run_once(
     setting: &Setting,
     source: &str,
     file: &str,
     base: &Scene,
     dir: &Path,
+    max_steps: Option<u64>,
 ) -> Result<Measured, StudyError> {
     let mut scene = match setting.scene(source, file, base) {
         Ok(s) => s,
         Err(e) => return Ok(Err(format!("not run: {e}"))),
     };
     scene.output.dir = dir.to_path_buf();
+    if let Some(cap) = max_steps {
+        scene.limits.max_steps = scene.limits.max_steps.min(cap);
+    }
     let options = RunOptions {
         basis: setting.basis_value,
         progress: false,
@@ -673,6 +710,7 @@ fn run_once(
 
 /// Every setting `repeats` times, in parallel, jobs ordered repeat-major so each
 /// setting's repeats are spread over the study's duration.
+#[allow(clippy::too_many_arguments)]
 fn run_all(
     settings: &[Setting],
     source: &str,
@@ -681,6 +719,7 @@ fn run_all(
     runs_dir: &Path,
     options: &StudyOptions,
     measure: &(dyn Fn(&History) -> Result<Vec<ChannelError>, String> + Sync),
+    cap: Option<u64>,
 ) -> Result<Vec<Row>, StudyError> {
     let jobs: Vec<(usize, usize)> = (0..options.repeats)
         .flat_map(|r| (0..settings.len()).map(move |s| (s, r)))
@@ -697,11 +736,11 @@ fn run_all(
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let results: Vec<Result<((usize, usize), Measured), StudyError>> = jobs
+    let results: Vec<JobResult> = jobs
         .par_iter()
         .map(|&(s, r)| {
             let dir = runs_dir.join(format!("s{s:03}-r{r}"));
-            let out = run_once(&settings[s], source, file, base, &dir);
+            let out = run_once(&settings[s], source, file, base, &dir, cap);
             if r > 0 {
                 // Repeats are for the clock only; the first run's files stay.
                 let _ = std::fs::remove_dir_all(&dir);
@@ -858,8 +897,22 @@ fn answer(
         let mut tight = row.setting.clone();
         tight.solver = refined.solver;
         tight.damping = refined.damping;
-        let own = run_once(&row.setting, source, file, base, &runs_dir.join("target"))?;
-        let tight_run = run_once(&tight, source, file, base, &runs_dir.join("target-tight"))?;
+        let own = run_once(
+            &row.setting,
+            source,
+            file,
+            base,
+            &runs_dir.join("target"),
+            None,
+        )?;
+        let tight_run = run_once(
+            &tight,
+            source,
+            file,
+            base,
+            &runs_dir.join("target-tight"),
+            None,
+        )?;
         if let (Ok((_, h)), Ok((_, ht))) = (own, tight_run) {
             sources.push(("time integration and kernel".to_string(), dist(&h, &ht)?));
             sources.push((

@@ -84,7 +84,7 @@ fn plot(
     for pts in lines.values_mut() {
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     }
-    let mut front: Vec<(f64, f64)> = s.rows.iter().filter_map(|r| point(r)).collect::<Vec<_>>();
+    let mut front: Vec<(f64, f64)> = s.rows.iter().filter_map(point).collect::<Vec<_>>();
     front.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     // The front of this cost measure (the table's ★ is for wall time).
     let mut best = f64::INFINITY;

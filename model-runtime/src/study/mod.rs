@@ -312,23 +312,35 @@ pub fn study(source: &str, file: &str, options: &StudyOptions) -> Result<StudyRe
         .map(|(s, _)| s.damping.law == "fractional")
         .unwrap_or(false);
 
-    let refined = refined_setting(&base, fractional)?;
-    let refined_hist = match run_once(
-        &refined,
-        source,
-        file,
-        &base,
-        &runs_dir.join("refined"),
-        None,
-    )? {
-        Ok((_, h)) => h,
-        Err(why) => {
-            return Err(StudyError::Setup(format!(
-                "the most refined setting ({}) did not complete: {why}",
-                refined.label
-            )))
+    // The most refined setting: an explicit method at a tight tolerance unless it stops
+    // (a stiff model at the most modes collapses its step), then an implicit one.
+    let mut refined_run = None;
+    let mut why_not = Vec::new();
+    for candidate in refined_settings(&base, fractional)? {
+        match run_once(
+            &candidate,
+            source,
+            file,
+            &base,
+            &runs_dir.join("refined"),
+            None,
+        )? {
+            Ok((_, h)) => {
+                refined_run = Some((candidate, h));
+                break;
+            }
+            Err(why) => why_not.push(format!("{}: {why}", candidate.label)),
         }
+    }
+    let Some((refined, refined_hist)) = refined_run else {
+        return Err(StudyError::Setup(format!(
+            "no most refined setting completed:\n{}",
+            why_not.join("\n")
+        )));
     };
+    for w in why_not {
+        notes.push(format!("refined setting tried first and dropped: {w}"));
+    }
 
     let (reference, reference_name) = match &base.study.reference {
         Some(path) => {
@@ -437,8 +449,9 @@ pub fn study(source: &str, file: &str, options: &StudyOptions) -> Result<StudyRe
 }
 
 /// The most modes compiled for the scene's model, the tightest tolerance, the most
-/// accurate kernel: the self-reference.
-fn refined_setting(base: &Scene, fractional: bool) -> Result<Setting, StudyError> {
+/// accurate kernel: the self-reference, with an explicit and an implicit integrator in
+/// the order to try them.
+fn refined_settings(base: &Scene, fractional: bool) -> Result<Vec<Setting>, StudyError> {
     let compiled = crate::registry::find_model(&base.model).map_err(DriverError::from)?;
     let modes = compiled
         .variants
@@ -446,47 +459,52 @@ fn refined_setting(base: &Scene, fractional: bool) -> Result<Setting, StudyError
         .map(|v| v.modes_map())
         .max_by_key(|m| m.values().sum::<usize>())
         .unwrap_or_else(|| base.modes.clone());
+    let explicit = Solver::Dopri5 {
+        rtol: 1e-11,
+        atol: 1e-13,
+        max_step: None,
+    };
+    let implicit = Solver::Esdirk {
+        rtol: 1e-10,
+        atol: 1e-12,
+        max_step: None,
+    };
     // A scene that chose an implicit method is stiff: an explicit method at a tight
     // tolerance would crawl at its stability limit.
-    let solver = match base.solver {
-        Solver::Esdirk { .. } | Solver::GeneralizedAlpha { .. } => Solver::Esdirk {
-            rtol: 1e-10,
-            atol: 1e-12,
-            max_step: None,
-        },
-        _ => Solver::Dopri5 {
-            rtol: 1e-11,
-            atol: 1e-13,
-            max_step: None,
-        },
+    let solvers = match base.solver {
+        Solver::Esdirk { .. } | Solver::GeneralizedAlpha { .. } => [implicit, explicit],
+        _ => [explicit, implicit],
     };
     let damping = if fractional {
         Damping::Soe { tol: 1e-10 }
     } else {
         base.damping
     };
-    Ok(Setting {
-        knob: Knob::Modes,
-        series: "refined".into(),
-        label: format!(
-            "{} {}, {}{}",
-            base.model,
-            modes_text(&modes),
-            solver_text(&solver),
-            if fractional {
-                format!(", kernel {}", damping_text(&damping))
-            } else {
-                String::new()
-            }
-        ),
-        model: base.model.clone(),
-        modes,
-        basis: "eigenfunctions".into(),
-        basis_value: Basis::Eigenfunctions,
-        solver,
-        damping,
-        effects_off: vec![],
-    })
+    Ok(solvers
+        .into_iter()
+        .map(|solver| Setting {
+            knob: Knob::Modes,
+            series: "refined".into(),
+            label: format!(
+                "{} {}, {}{}",
+                base.model,
+                modes_text(&modes),
+                solver_text(&solver),
+                if fractional {
+                    format!(", kernel {}", damping_text(&damping))
+                } else {
+                    String::new()
+                }
+            ),
+            model: base.model.clone(),
+            modes: modes.clone(),
+            basis: "eigenfunctions".into(),
+            basis_value: Basis::Eigenfunctions,
+            solver,
+            damping,
+            effects_off: vec![],
+        })
+        .collect())
 }
 
 /// The integrator ladders: tolerances for the adaptive methods, steps (from the scene's

@@ -114,12 +114,14 @@ pub fn render_markdown(s: &StudyReport) -> String {
     let _ = writeln!(out, "|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|");
     for r in &s.rows {
         if !r.completed() {
+            // The first clause says what stopped it; study.json has the whole message.
+            let status = r.status.split(['(', ';']).next().unwrap_or_default().trim();
             let _ = writeln!(
                 out,
                 "| {} | {} | {} | | | | | | | | | |",
                 r.setting.knob.name(),
                 r.setting.label,
-                r.status
+                status
             );
             continue;
         }

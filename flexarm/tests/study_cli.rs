@@ -41,7 +41,7 @@ fn unknown_knob_and_bad_target_are_errors_that_say_what_is_valid() {
         ),
         "{err}"
     );
-    let (code, _, err) = flexarm(&["study", "s.toml", "--target", "-1"], tmp.path());
+    let (code, _, err) = flexarm(&["study", "s.toml", "--target=-1"], tmp.path());
     assert_eq!(code, 1, "{err}");
     assert!(
         err.contains("--target -1: give a positive relative error"),

@@ -201,15 +201,71 @@ pub enum Basis {
 }
 
 impl Basis {
+    /// The basis of a field with no tip body (the bare cantilever's eigenfunctions).
     pub fn build(
         self,
         count: usize,
         length: f64,
     ) -> Result<Box<dyn AdmissibleFunctions + Send + Sync>, ModesError> {
+        self.build_for(count, length, TipPayload::NONE)
+    }
+
+    /// The basis of a field carrying `payload` at x = L: the eigenfunctions are those of
+    /// the beam *with* its tip mass and rotary inertia, so Ritz is exact for the loaded
+    /// beam's own modes at any payload (docs/admissible-functions.md); polynomials ignore it.
+    pub fn build_for(
+        self,
+        count: usize,
+        length: f64,
+        payload: TipPayload,
+    ) -> Result<Box<dyn AdmissibleFunctions + Send + Sync>, ModesError> {
         Ok(match self {
-            Basis::Eigenfunctions => Box::new(CantileverModes::new(count, length)?),
+            Basis::Eigenfunctions if payload == TipPayload::NONE => {
+                Box::new(CantileverModes::new(count, length)?)
+            }
+            Basis::Eigenfunctions => Box::new(CantileverModes::with_payload(
+                count,
+                length,
+                payload.mass_ratio,
+                payload.inertia_ratio,
+            )?),
             Basis::Polynomials => Box::new(Polynomials::new(count, length)?),
         })
+    }
+}
+
+/// The tip body a field's basis is built for, as the ratios of the exact frequency
+/// equation: μ = m/(ρL) and ι = J/(ρL³).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TipPayload {
+    pub mass_ratio: f64,
+    pub inertia_ratio: f64,
+}
+
+impl TipPayload {
+    pub const NONE: TipPayload = TipPayload {
+        mass_ratio: 0.0,
+        inertia_ratio: 0.0,
+    };
+
+    /// From the coefficients of the field's mass form ρ∫φᵢφⱼ + m φᵢ(L)φⱼ(L) +
+    /// J φᵢ'(L)φⱼ'(L) as the generated code evaluates them. A ratio that is not a finite
+    /// non-negative number (no inertia term, or a spec whose signs differ) contributes
+    /// nothing: the basis is only a choice of admissible functions, and the bare
+    /// cantilever's is always admissible.
+    pub fn from_mass_form(density: f64, tip_mass: f64, tip_inertia: f64, length: f64) -> Self {
+        let ratio = |x: f64| {
+            let r = x / density;
+            if r.is_finite() && r > 0.0 {
+                r
+            } else {
+                0.0
+            }
+        };
+        TipPayload {
+            mass_ratio: ratio(tip_mass / length),
+            inertia_ratio: ratio(tip_inertia / length.powi(3)),
+        }
     }
 }
 
@@ -417,4 +473,52 @@ pub fn line_integral_potential<M: Model + ?Sized>(
         v -= 0.5 * w * f.iter().zip(q).map(|(a, b)| a * b).sum::<f64>();
     }
     Ok(v)
+}
+
+#[cfg(test)]
+mod basis_tests {
+    use super::*;
+
+    #[test]
+    fn tip_payload_ratios_and_fallbacks() {
+        // ρ = 0.27, L = 1.3, m = 0.1, J = 2e-4 (the modal equation's signs are negative).
+        let p = TipPayload::from_mass_form(-0.27, -0.1, -2e-4, 1.3);
+        assert!((p.mass_ratio - 0.1 / (0.27 * 1.3)).abs() < 1e-15);
+        assert!((p.inertia_ratio - 2e-4 / (0.27 * 1.3f64.powi(3))).abs() < 1e-15);
+        // No inertia term, opposite signs, NaN: nothing is added to the bare cantilever.
+        assert_eq!(
+            TipPayload::from_mass_form(0.0, 1.0, 1.0, 1.0),
+            TipPayload::NONE
+        );
+        assert_eq!(
+            TipPayload::from_mass_form(1.0, -1.0, 0.0, 1.0),
+            TipPayload::NONE
+        );
+        assert_eq!(
+            TipPayload::from_mass_form(f64::NAN, 1.0, 1.0, 1.0),
+            TipPayload::NONE
+        );
+    }
+
+    /// The loaded basis has the tip conditions of the loaded beam, the bare one zero tip
+    /// shear: EI φ'''(L) = −ω² m φ(L), ω² = (β/L)⁴ EI/ρ (ρ = EI = 1 here).
+    #[test]
+    fn build_for_carries_the_payload_into_the_eigenfunctions() {
+        let (l, mu) = (1.0, 2.0);
+        let payload = TipPayload {
+            mass_ratio: mu,
+            inertia_ratio: 0.0,
+        };
+        let loaded = Basis::Eigenfunctions.build_for(6, l, payload).unwrap();
+        let roots = crate::modes::tip_mass_roots(mu, 6).unwrap();
+        for (i, b) in roots.iter().enumerate() {
+            let (w, w3) = (loaded.eval(i, 0, l).unwrap(), loaded.eval(i, 3, l).unwrap());
+            assert!((w3 + b.powi(4) * mu * w).abs() < 1e-9 * b.powi(4) * w.abs().max(1.0));
+        }
+        let bare = Basis::Eigenfunctions.build(6, l).unwrap();
+        assert!(bare.eval(0, 3, l).unwrap().abs() < 1e-12);
+        // Polynomials ignore the payload.
+        let poly = Basis::Polynomials.build_for(3, l, payload).unwrap();
+        assert_eq!(poly.eval(2, 0, 0.5).unwrap(), 0.5f64.powi(4));
+    }
 }

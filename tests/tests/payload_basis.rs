@@ -189,3 +189,73 @@ fn payload_eigenfunctions_are_stable_to_14_modes() {
         assert!(worst <= 1e-9, "{worst:e}");
     }
 }
+
+/// The compiled arm (8 modes per field) with its *default* basis, hub held: the generated
+/// `Model::new` reads the tip body off the spec's mass form (mC, and I3C for v, I2C for w),
+/// so its first three frequencies are the loaded beam's over the whole grid. Linearized by
+/// the runtime with θ and d prescribed, gravity and damping off; truth is `exact_roots`.
+#[test]
+fn the_compiled_arm_default_basis_matches_the_payload_grid() {
+    use model_runtime::linearize::{
+        linearize, symmetric_frequencies, LinearizeOptions, OperatingPoint,
+    };
+    use model_runtime::model::{Basis, Model};
+    use workspace_tests::models::Arm8;
+
+    let desc = Arm8::description();
+    let index = |name: &str| desc.parameter_index(name).expect(name);
+    let mut worst: f64 = 0.0;
+    for mu in MU {
+        for iota in IOTA {
+            let mut p = desc.defaults();
+            let (rho, l) = (p[index("rho")], p[index("L")]);
+            p[index("mC")] = mu * rho * l;
+            p[index("I2C")] = iota * rho * l.powi(3);
+            p[index("I3C")] = iota * rho * l.powi(3);
+            let model = Arm8::new(&p, Basis::default()).expect("builds");
+            let n = model.dim();
+            let mut effects = desc.all_effects();
+            for off in ["gravity", "base_damping", "internal_damping"] {
+                let k = desc.effects.iter().position(|e| e.name == off).expect(off);
+                effects &= !(1u64 << k);
+            }
+            let op = OperatingPoint {
+                t: 0.0,
+                q: vec![0.0; n],
+                u: vec![0.0; n],
+                inputs: vec![0.0; desc.inputs.len()],
+                effects,
+            };
+            let opts = LinearizeOptions {
+                prescribed: vec![0, 1],
+                ..Default::default()
+            };
+            let lin = linearize(&model, &op, &opts).expect("linearizes");
+            let exact = exact_roots(mu, iota, 3);
+            for (field, second_moment) in [("v", "Iz"), ("w", "Iy")] {
+                let o = desc.coordinate(field).expect(field).offset;
+                let idx: Vec<usize> = (0..8).map(|k| lin.reduced_index(o + k).unwrap()).collect();
+                let sub = |x: &DMatrix<f64>| {
+                    DMatrix::from_fn(idx.len(), idx.len(), |i, j| x[(idx[i], idx[j])])
+                };
+                let omega = symmetric_frequencies(&sub(&lin.stiffness), &sub(&lin.mass)).unwrap();
+                let ei = p[index("E")] * p[index(second_moment)];
+                for k in 0..3 {
+                    // ω from b = βL: ω = b² √(EI/(ρL⁴)).
+                    let want = exact[k] * exact[k] * (ei / (rho * l.powi(4))).sqrt();
+                    let err = (omega[k] - want).abs() / want;
+                    assert!(
+                        err <= 1e-6,
+                        "μ = {mu}, ι = {iota}, {field}, mode {}: ω = {} vs {want} ({err:e})",
+                        k + 1,
+                        omega[k]
+                    );
+                    worst = worst.max(err);
+                }
+            }
+        }
+    }
+    println!(
+        "compiled arm, default basis, 8 modes: worst rel. error of ω₁..₃ over the grid {worst:.1e}"
+    );
+}

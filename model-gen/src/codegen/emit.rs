@@ -669,12 +669,20 @@ impl {name} {{
         desc.validate(p)?;
         let length = {length_code};
         let mut bases = Vec::new();
-        for n in Self::MODES {{
-            bases.push(basis.build(*n, length)?);
+        for (n, payload) in Self::MODES.iter().zip(Self::tip_payloads(p)?) {{
+            bases.push(basis.build_for(*n, length, payload)?);
         }}
         let refs: Vec<&dyn {rt}::modes::AdmissibleFunctions> = bases.iter().map(|b| b.as_ref() as &dyn {rt}::modes::AdmissibleFunctions).collect();
         let tb = {rt}::modal::compute_tables(&Self::table_specs(), &refs)?;
         Self::with_tables(p, tb)
+    }}
+
+    /// Per field, the tip body its basis is built for: the tip terms of the field's mass
+    /// form, from the bodies attached at x = L.
+    pub fn tip_payloads(p: &[f64]) -> Result<Vec<{rt}::model::TipPayload>, {rt}::model::ModelError> {{
+        Self::description().validate(p)?;
+        let length = {length_code};
+        Ok(vec![{payloads}])
     }}
 
     /// Build from precomputed tables (in `table_specs()` order).
@@ -744,6 +752,7 @@ impl {name} {{
         alphap = opt(alpha),
         specs = specs.join(",\n"),
         coefs = coefs.join(",\n"),
+        payloads = super::tip::payloads_code(&lay.mass_forms, rt, |e| param_expr(&lay, e))?,
         ntables = lay.tables.len(),
         inputs = inputs.join(", "),
         lens = (0..lay.tables.len())

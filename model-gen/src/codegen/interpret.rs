@@ -79,7 +79,7 @@ pub fn interpret_forces(
     f
 }
 
-fn eval_coef(lay: &Layout, e: &Expr, p: &[f64]) -> f64 {
+pub(crate) fn eval_coef(lay: &Layout, e: &Expr, p: &[f64]) -> f64 {
     let mut s = 0.0;
     for (m, c) in &e.terms {
         let mut t = coef_f64(c);

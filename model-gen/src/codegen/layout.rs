@@ -56,6 +56,8 @@ pub struct Layout {
     pub terms: Vec<LaidTerm>,
     /// Per field, the table of its modes' tip values.
     pub tip_tables: Vec<usize>,
+    /// Per field, the mass form its basis is built for (`tip`).
+    pub mass_forms: Vec<super::tip::MassForm>,
 }
 
 pub(crate) fn err(msg: impl Into<String>) -> Diagnostic {
@@ -150,6 +152,11 @@ pub fn layout(model: &Model, mm: &ModalModel, variant: &Variant) -> Result<Layou
         tables: Vec::new(),
         terms: Vec::new(),
         tip_tables: Vec::new(),
+        mass_forms: mm
+            .fields
+            .iter()
+            .map(|f| super::tip::mass_form(mm, *f))
+            .collect(),
     };
     let mut table_ids: BTreeMap<TableSpec, usize> = BTreeMap::new();
     for eq in &mm.equations {

@@ -8,4 +8,5 @@ pub mod interpret;
 pub mod layout;
 pub mod ops;
 pub mod registry;
+pub mod tip;
 mod validity;

@@ -72,26 +72,36 @@ fn located(src: &str, message: &str, context: &str, target: &str) -> Diagnostic 
 }
 
 #[test]
-fn derivative_time_zero_is_a_located_error_not_a_stack_overflow() {
-    // Every term keeps its order, nothing is pruned, and the weak form of a term cycles
-    // between two modes: once SIGABRT, now an error at the field whose equation it is.
+fn derivative_time_zero_discretizes_and_emits_not_a_stack_overflow() {
+    // Every term keeps its order, nothing is pruned, and the weak form holds products such
+    // as phi_i v''w'' whose integration by parts once cycled between the two modes (first
+    // a SIGABRT, then a located "does not close" error). It now terminates by a measure
+    // (codegen/discretize.rs), so each ordering goes through to emitted code.
     for k in ["0", "1", "2"] {
         let src = edit("derivative time -1", &format!("derivative time {k}"));
-        let diags = diagnostics(src.clone());
-        assert!(
-            !diags.is_empty(),
-            "derivative time {k} is not a valid ordering here"
-        );
-        for d in &diags {
-            assert!(d.span.end > 0 && d.span.end <= src.len(), "{d:?}");
-        }
+        let (tx, rx) = mpsc::channel();
+        std::thread::Builder::new()
+            .stack_size(8 << 20)
+            .spawn(move || {
+                let r = model_gen::derive(&src)
+                    .map_err(|d| format!("{d:?}"))
+                    .and_then(|dv| {
+                        let mm = model_gen::discretize(&dv).map_err(|d| d.message)?;
+                        let mut variant = model_gen::codegen::layout::Variant::default();
+                        variant.modes.insert("v".into(), 2);
+                        variant.modes.insert("w".into(), 2);
+                        model_gen::codegen::emit::emit(&dv, &mm, &variant, "Arm", None)
+                            .map_err(|d| d.message)
+                    });
+                let _ = tx.send(r);
+            })
+            .expect("spawn");
+        let code = rx
+            .recv_timeout(GUARD)
+            .expect("finishes within the guard")
+            .unwrap_or_else(|e| panic!("derivative time {k}: {e}"));
+        assert!(code.contains("impl Arm"), "derivative time {k}");
     }
-    let src = edit("derivative time -1", "derivative time 0");
-    let d = located(&src, "weak form does not close", "field v(x)", "v");
-    assert!(
-        d.label.as_deref().unwrap_or("").contains("equation of"),
-        "{d:?}"
-    );
 }
 
 #[test]

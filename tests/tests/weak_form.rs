@@ -50,13 +50,25 @@ fn strong_form_boundary_terms_cancel() {
     );
 
     // Numerically the two forms are the same equations.
+    let (df, dm) = strong_minus_weak(&dv, &strong, &weak);
+    println!("strong vs weak form: forces differ by {df:.1e} (relative), mass by {dm:.1e}");
+    assert!(df < 1e-9, "strong and weak forms disagree: {df:e}");
+    assert!(dm < 1e-12);
+}
+
+/// Max relative difference of the forces and max difference of M between two modal models
+/// of `dv` (4 polynomial modes per field, a generic state, every effect on).
+fn strong_minus_weak(
+    dv: &model_gen::Derivation,
+    strong: &ModalModel,
+    weak: &ModalModel,
+) -> (f64, f64) {
     let mut variant = Variant::default();
     variant.modes.insert("v".into(), 4);
     variant.modes.insert("w".into(), 4);
     let d = workspace_tests::models::Arm4::description();
     let p = d.defaults();
     let length = p[d.length_parameter.expect("L")];
-
     let eval = |mm: &ModalModel| {
         let lay = layout(&dv.model, mm, &variant).expect("layout");
         let tb = modal_tables(&lay, &p, length, Basis::Polynomials);
@@ -77,8 +89,8 @@ fn strong_form_boundary_terms_cancel() {
         );
         (m, f)
     };
-    let (ms, fs) = eval(&strong);
-    let (mw, fw) = eval(&weak);
+    let (ms, fs) = eval(strong);
+    let (mw, fw) = eval(weak);
     let scale = fw.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
     let df = fs
         .iter()
@@ -89,7 +101,48 @@ fn strong_form_boundary_terms_cancel() {
         .iter()
         .zip(&mw)
         .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()));
-    println!("strong vs weak form: forces differ by {df:.1e} (relative), mass by {dm:.1e}");
+    (df, dm)
+}
+
+/// Highest space derivative on any mode of a modal model.
+fn highest_derivative(mm: &ModalModel) -> u8 {
+    fn shapes(v: &[model_gen::codegen::discretize::Shape]) -> u8 {
+        use model_gen::codegen::discretize::Shape;
+        v.iter()
+            .map(|s| match s {
+                Shape::Mode { dx, .. } => *dx,
+                Shape::Outboard(w) => shapes(w),
+                Shape::Power(_) => 0,
+            })
+            .max()
+            .unwrap_or(0)
+    }
+    mm.equations
+        .iter()
+        .flat_map(|e| e.terms.keys())
+        .flat_map(|t| &t.table)
+        .map(|f| match f {
+            TableFactor::Integral(v) => shapes(v),
+            TableFactor::Tip { dx, .. } => *dx,
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+/// With `derivative time 0` nothing is pruned by time derivatives and the equations keep
+/// products such as φᵢ v''w'', whose integration by parts once moved derivatives back and
+/// forth between v and w without end. The weak form now closes, is the same equations as
+/// the strong form (every step of integration by parts is an identity), and differentiates
+/// no mode more than the strong form does.
+#[test]
+fn the_weak_form_of_products_of_fields_terminates_and_is_exact() {
+    let src = spec_source("flexible_arm.kane").replace("derivative time -1", "derivative time 0");
+    let dv = model_gen::derive(&src).expect("derives");
+    let strong = discretize_with(&dv, false).expect("strong form");
+    let weak = discretize_with(&dv, true).expect("weak form");
+    let (df, dm) = strong_minus_weak(&dv, &strong, &weak);
+    println!("derivative time 0: strong vs weak form: forces differ by {df:.1e} (relative), mass by {dm:.1e}");
     assert!(df < 1e-9, "strong and weak forms disagree: {df:e}");
     assert!(dm < 1e-12);
+    assert!(highest_derivative(&weak) <= highest_derivative(&strong));
 }

@@ -384,164 +384,170 @@ fn shape_dx(s: &Shape) -> Vec<(Coef, Vec<Shape>)> {
     }
 }
 
-/// d/dx of a product of shapes: Σ coef · product.
-fn product_dx(v: &[Shape]) -> Vec<(Coef, Vec<Shape>)> {
-    let mut out = Vec::new();
-    for i in 0..v.len() {
-        for (c, d) in shape_dx(&v[i]) {
-            let mut p: Vec<Shape> = v[..i].to_vec();
-            p.extend(d);
-            p.extend_from_slice(&v[i + 1..]);
-            out.push((c, normalize_shapes(p)));
-        }
-    }
-    out
-}
-
-/// Nested integrations by parts allowed on one term. Each one moves a derivative from
-/// another mode onto the equation's own; a term that needs more than this cycles between
-/// two non-test modes (derivatives ping-pong and never reach the test function), which a
-/// spec whose orders prune nothing can produce.
-const MAX_PARTS_DEPTH: u32 = 24;
 /// Terms the weak form of one source term may produce: each integration by parts splits a
-/// term in two or more, so depth alone does not bound the work.
+/// term in two or more. The measure below guarantees termination; this bounds the work.
 const MAX_PARTS_TERMS: u32 = 20_000;
 
-/// Depth and size of the integration by parts of one source term.
-#[derive(Default)]
-struct PartsBudget {
-    depth: u32,
-    terms: u32,
+/// What one step of integration by parts may still move: the derivatives on modes other
+/// than the test function, the powers of x and the outboard integrals (nested ones
+/// counted with their contents). Every step that is continued lowers it.
+fn parts_measure(t: &ModalTerm) -> u32 {
+    fn shapes(v: &[Shape]) -> u32 {
+        v.iter()
+            .map(|s| match s {
+                Shape::Mode { slot: 0, .. } => 0,
+                Shape::Mode { dx, .. } => u32::from(*dx),
+                Shape::Power(p) => *p,
+                Shape::Outboard(w) => 1 + shapes(w),
+            })
+            .sum()
+    }
+    t.table
+        .iter()
+        .map(|f| match f {
+            TableFactor::Integral(v) => shapes(v),
+            TableFactor::Tip { .. } => 0,
+        })
+        .sum()
 }
 
-/// Weak form: while the equation's own mode (slot 0) is at least two derivatives below
-/// another mode factor of the same integral, move one derivative across:
-/// ∫ A B' = [A B]_0^L − ∫ A' B.
+/// Weak form, by a worklist: while the equation's own mode (slot 0) is at least two
+/// derivatives below another mode factor of the same integral, move one derivative off
+/// the most-differentiated such mode B: ∫ A B' = [A B]_0^L − ∫ A' B. Of the product rule's
+/// terms in A', only those where the derivative lands on the test function, a power of x
+/// or an outboard integral are worked on further (each lowers [`parts_measure`] by at
+/// least one, so the loop ends); where it lands on another mode the term is kept as it is,
+/// which is exact (every step is an identity) and keeps the highest derivative from
+/// growing, since B was the most differentiated. This is what ends the ping-pong of
+/// ∫ φᵢ v''w'' between v and w.
 fn integrate_by_parts(
     model: &Model,
     t: &ModalTerm,
     c: &Expr,
     out: &mut BTreeMap<ModalTerm, Expr>,
-    budget: &mut PartsBudget,
 ) -> Result<(), Diagnostic> {
-    budget.terms += 1;
-    if budget.depth > MAX_PARTS_DEPTH || budget.terms > MAX_PARTS_TERMS {
-        return Err(err(format!(
-            "the weak form does not close: integrating this term by parts does not terminate (depth {}, {} terms so far; the last one `{}`)",
-            budget.depth,
-            budget.terms,
-            term_text(model, t, c)
-        ))
-        .help("derivatives move back and forth between two modes other than the test function; check the orders (`derivative space`, `derivative time`) and the pruning rules, which normally drop such terms"));
-    }
     let d = model.domain_or_dummy();
-    let pick = t.table.iter().enumerate().find_map(|(ti, f)| match f {
-        TableFactor::Integral(v) => {
-            let test = v.iter().find_map(|s| match s {
-                Shape::Mode { slot: 0, dx, .. } => Some(*dx),
-                _ => None,
-            })?;
-            v.iter().enumerate().find_map(|(si, s)| match s {
-                Shape::Mode { slot, dx, .. } if *slot != 0 && *dx >= test + 2 => Some((ti, si)),
-                _ => None,
-            })
+    let mut work: Vec<(ModalTerm, Expr)> = vec![(t.clone(), c.clone())];
+    let mut produced: u32 = 0;
+    while let Some((t, c)) = work.pop() {
+        produced += 1;
+        if produced > MAX_PARTS_TERMS {
+            return Err(err(format!(
+                "the weak form of this term is too large: integrating it by parts gave more than {MAX_PARTS_TERMS} terms (the last one `{}`)",
+                term_text(model, &t, &c)
+            ))
+            .help("products of many differentiated fields multiply under the product rule; check the orders (`derivative space`, `derivative time`) and the pruning rules, which normally drop such terms"));
         }
-        _ => None,
-    });
-    let Some((ti, si)) = pick else {
-        let key = canonical(t, true);
-        let e = out.entry(key).or_default();
-        e.add_assign(c);
-        return Ok(());
-    };
-    budget.depth += 1;
-    let TableFactor::Integral(v) = &t.table[ti] else {
-        unreachable!("picked an integral")
-    };
-    let (b_slot, b_field, b_dx) = match &v[si] {
-        Shape::Mode { slot, field, dx } => (*slot, *field, *dx),
-        _ => unreachable!("picked a mode"),
-    };
-    let a: Vec<Shape> = v
-        .iter()
-        .enumerate()
-        .filter(|(k, _)| *k != si)
-        .map(|(_, s)| s.clone())
-        .collect();
-    let b_lower = Shape::Mode {
-        slot: b_slot,
-        field: b_field,
-        dx: b_dx - 1,
-    };
-    let others: Vec<TableFactor> = t
-        .table
-        .iter()
-        .enumerate()
-        .filter(|(k, _)| *k != ti)
-        .map(|(_, f)| f.clone())
-        .collect();
-    // Boundary term at L: every factor at the tip (an outboard integral vanishes there).
-    if !a.iter().any(|s| matches!(s, Shape::Outboard(_))) {
-        let mut table = others.clone();
-        let mut coef = c.clone();
-        for s in a.iter().chain(std::iter::once(&b_lower)) {
-            match s {
-                Shape::Mode { slot, field, dx } => table.push(TableFactor::Tip {
-                    slot: *slot,
-                    field: *field,
-                    dx: *dx,
-                }),
-                Shape::Power(p) => coef = coef.mul(&d.hi.pow(*p)),
-                Shape::Outboard(_) => {}
+        let pick = t.table.iter().enumerate().find_map(|(ti, f)| match f {
+            TableFactor::Integral(v) => {
+                let test = v.iter().find_map(|s| match s {
+                    Shape::Mode { slot: 0, dx, .. } => Some(*dx),
+                    _ => None,
+                })?;
+                let mut best: Option<(usize, u8)> = None;
+                for (si, s) in v.iter().enumerate() {
+                    if let Shape::Mode { slot, dx, .. } = s {
+                        if *slot != 0 && *dx >= test + 2 && best.is_none_or(|(_, b)| *dx > b) {
+                            best = Some((si, *dx));
+                        }
+                    }
+                }
+                best.map(|(si, _)| (ti, si))
+            }
+            _ => None,
+        });
+        let Some((ti, si)) = pick else {
+            out.entry(canonical(&t, true)).or_default().add_assign(&c);
+            continue;
+        };
+        let TableFactor::Integral(v) = &t.table[ti] else {
+            unreachable!("picked an integral")
+        };
+        let (b_slot, b_field, b_dx) = match &v[si] {
+            Shape::Mode { slot, field, dx } => (*slot, *field, *dx),
+            _ => unreachable!("picked a mode"),
+        };
+        let a: Vec<Shape> = v
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| *k != si)
+            .map(|(_, s)| s.clone())
+            .collect();
+        let b_lower = Shape::Mode {
+            slot: b_slot,
+            field: b_field,
+            dx: b_dx - 1,
+        };
+        let others: Vec<TableFactor> = t
+            .table
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| *k != ti)
+            .map(|(_, f)| f.clone())
+            .collect();
+        let term = |table: Vec<TableFactor>| ModalTerm {
+            time: t.time.clone(),
+            table,
+            effects: t.effects.clone(),
+            slots: t.slots,
+        };
+        // Boundary term at L: every factor at the tip (an outboard integral vanishes there).
+        if !a.iter().any(|s| matches!(s, Shape::Outboard(_))) {
+            let mut table = others.clone();
+            let mut coef = c.clone();
+            for s in a.iter().chain(std::iter::once(&b_lower)) {
+                match s {
+                    Shape::Mode { slot, field, dx } => table.push(TableFactor::Tip {
+                        slot: *slot,
+                        field: *field,
+                        dx: *dx,
+                    }),
+                    Shape::Power(p) => coef = coef.mul(&d.hi.pow(*p)),
+                    Shape::Outboard(_) => {}
+                }
+            }
+            // No integral is left in it: nothing more to move.
+            let tip = term(table);
+            out.entry(canonical(&tip, true))
+                .or_default()
+                .add_assign(&coef);
+        }
+        // Boundary term at 0 must vanish.
+        let vanishes_at_root = a.iter().chain(std::iter::once(&b_lower)).any(|s| match s {
+            Shape::Power(p) => *p > 0,
+            Shape::Mode { field, dx, .. } => model.vanishes_at_root(&Atom::Field {
+                sym: *field,
+                dt: 0,
+                dx: *dx,
+                at: Point::Lo,
+            }),
+            Shape::Outboard(_) => false,
+        });
+        if !vanishes_at_root {
+            return Err(err("integration by parts leaves a term at the root that the boundary conditions do not remove")
+                .help("give the field a support at the root: `clamped`, `pinned` or `fixed` after its order"));
+        }
+        for (i, s) in a.iter().enumerate() {
+            let onward = !matches!(s, Shape::Mode { slot, .. } if *slot != 0);
+            for (k, ds) in shape_dx(s) {
+                let mut prod: Vec<Shape> = a[..i].to_vec();
+                prod.extend(ds);
+                prod.extend_from_slice(&a[i + 1..]);
+                prod.push(b_lower.clone());
+                let mut table = others.clone();
+                table.push(TableFactor::Integral(normalize_shapes(prod)));
+                let next = (term(table), c.scale(&(-k)));
+                if onward {
+                    debug_assert!(parts_measure(&next.0) < parts_measure(&t));
+                    work.push(next);
+                } else {
+                    out.entry(canonical(&next.0, true))
+                        .or_default()
+                        .add_assign(&next.1);
+                }
             }
         }
-        integrate_by_parts(
-            model,
-            &ModalTerm {
-                time: t.time.clone(),
-                table,
-                effects: t.effects.clone(),
-                slots: t.slots,
-            },
-            &coef,
-            out,
-            budget,
-        )?;
     }
-    // Boundary term at 0 must vanish.
-    let vanishes_at_root = a.iter().chain(std::iter::once(&b_lower)).any(|s| match s {
-        Shape::Power(p) => *p > 0,
-        Shape::Mode { field, dx, .. } => model.vanishes_at_root(&Atom::Field {
-            sym: *field,
-            dt: 0,
-            dx: *dx,
-            at: Point::Lo,
-        }),
-        Shape::Outboard(_) => false,
-    });
-    if !vanishes_at_root {
-        return Err(err("integration by parts leaves a term at the root that the boundary conditions do not remove")
-            .help("give the field a support at the root: `clamped`, `pinned` or `fixed` after its order"));
-    }
-    for (k, pa) in product_dx(&a) {
-        let mut prod = pa;
-        prod.push(b_lower.clone());
-        let mut table = others.clone();
-        table.push(TableFactor::Integral(normalize_shapes(prod)));
-        integrate_by_parts(
-            model,
-            &ModalTerm {
-                time: t.time.clone(),
-                table,
-                effects: t.effects.clone(),
-                slots: t.slots,
-            },
-            &c.scale(&(-k)),
-            out,
-            budget,
-        )?;
-    }
-    budget.depth -= 1;
     Ok(())
 }
 
@@ -731,7 +737,7 @@ pub fn discretize_with(dv: &Derivation, weak_form: bool) -> Result<ModalModel, D
                 };
                 let k = Expr::term(coef.clone(), b.coef);
                 if weak_form {
-                    integrate_by_parts(model, &t, &k, &mut terms, &mut PartsBudget::default())
+                    integrate_by_parts(model, &t, &k, &mut terms)
                         .map_err(|d| at_equation(model, &eq.coord, in_term(model, d, m)))?;
                 } else {
                     terms.entry(canonical(&t, true)).or_default().add_assign(&k);

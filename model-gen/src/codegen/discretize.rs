@@ -177,30 +177,35 @@ fn normalize_shapes(v: Vec<Shape>) -> Vec<Shape> {
     out
 }
 
-fn convert(
-    model: &Model,
-    m: &Monomial,
-    test: Option<(Sym, Option<u8>)>,
-) -> Result<Builder, Diagnostic> {
-    // test: (field, None) for a field equation (φ_0 inside the integral), (field, Some(k))
-    // for a boundary condition (φ_0^(k)(L)).
+/// The test function an equation is projected on: Kane's partial velocity of the modal
+/// speed q_i is φ_i^(k) times that of the field's k-th derivative.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Test {
+    /// ∫ φ_i^(k) E dx: the field equation (k = 0) or a slope equation (k = 1), whose
+    /// virtual displacement is the field's derivative.
+    Domain(u8),
+    /// φ_i^(k)(L) E: a boundary equation at the tip.
+    Tip(u8),
+}
+
+fn convert(model: &Model, m: &Monomial, test: Option<(Sym, Test)>) -> Result<Builder, Diagnostic> {
     let mut b = Builder::default();
     if let Some((f, k)) = test {
         let s = b.slot();
         match k {
-            None => b.pointwise.push(Shape::Mode {
+            Test::Domain(k) => b.pointwise.push(Shape::Mode {
                 slot: s,
                 field: f,
-                dx: 0,
+                dx: k,
             }),
-            Some(k) => b.table.push(TableFactor::Tip {
+            Test::Tip(k) => b.table.push(TableFactor::Tip {
                 slot: s,
                 field: f,
                 dx: k,
             }),
         }
     }
-    let pointwise_ok = matches!(test, Some((_, None)));
+    let pointwise_ok = matches!(test, Some((_, Test::Domain(_))));
     for (a, p) in &m.0 {
         match a {
             Atom::Const(_) => b.coef = b.coef.mul(&Monomial(vec![(a.clone(), *p)])),
@@ -692,38 +697,37 @@ pub fn discretize_with(dv: &Derivation, weak_form: bool) -> Result<ModalModel, D
     for f in &fields {
         let mut terms: BTreeMap<ModalTerm, Expr> = BTreeMap::new();
         for eq in dv.equations.iter().filter(|e| !e.eliminated) {
-            let (test, ok) = match eq.coord {
+            // The field equation, its slope equation (rotary inertia, distributed couples)
+            // and its tip equations, each on the matching derivative of the test function.
+            let test = match eq.coord {
                 Atom::Field {
                     sym,
-                    dx: 0,
+                    dx,
                     at: Point::Var,
                     ..
-                } if sym == *f => ((*f, None), true),
+                } if sym == *f && dx <= 1 => Some((*f, Test::Domain(dx))),
+                Atom::Field {
+                    sym,
+                    at: Point::Var,
+                    ..
+                } if sym == *f && !eq.total.is_zero() => {
+                    return Err(at_equation(model, &eq.coord, err(format!(
+                        "the equation of `{}` (a second or higher derivative as virtual displacement) is not identically zero after pruning; only field and slope equations can be projected",
+                        crate::print::spec::atom_text(model, &eq.coord)
+                    ))));
+                }
                 Atom::Field {
                     sym,
                     dx,
                     at: Point::Hi,
                     ..
-                } if sym == *f => ((*f, Some(dx)), true),
-                Atom::Field {
-                    sym,
-                    dx: 1,
-                    at: Point::Var,
-                    ..
-                } if sym == *f => {
-                    if !eq.total.is_zero() {
-                        return Err(at_equation(model, &eq.coord, err(format!(
-                            "the slope equation of `{}` is not identically zero after pruning; its projection is not supported",
-                            model.name(*f)
-                        ))));
-                    }
-                    ((*f, None), false)
-                }
-                _ => ((*f, None), false),
+                } if sym == *f => Some((*f, Test::Tip(dx))),
+                _ => None,
             };
-            if !ok {
+            // A slope equation pruned to nothing adds nothing (not even to the audit).
+            let Some(test) = test.filter(|_| !eq.total.is_zero()) else {
                 continue;
-            }
+            };
             debug_assert!(matches!(eq.kind, EqKind::Field | EqKind::Boundary));
             let e = substitute(dv, &eq.total, &eq.coord, eq.leading, eq.drop, &mut audit);
             for (m, coef) in &e.terms {

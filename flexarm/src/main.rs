@@ -34,6 +34,7 @@ const EXAMPLES: &[(&str, &str)] = &[
         "double_pendulum",
         include_str!("../../scenes/double_pendulum.toml"),
     ),
+    ("rayleigh", include_str!("../../scenes/rayleigh.toml")),
 ];
 
 /// Simulate the models compiled from specs/ (`flexarm models` lists them).

@@ -279,3 +279,21 @@ fn invalid_utf8_gives_the_line_and_byte_offset() {
     assert!(e.contains(&format!("byte offset {offset}")), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn an_eliminated_field_left_in_an_equation_is_located() {
+    // Rotary inertia kept, time derivatives not lowering the order and the slope equation
+    // of v pruned less: E*Iz*v''*u'' terms of the curvature survive in it while u is
+    // eliminated by `solve u for Vx`. Once an unlocated layout error at 1:1.
+    let src = edit("moment z^2 = 0", "moment z^2 = rho*Iy/A")
+        .replacen("derivative time -1", "derivative time 0", 1)
+        .replacen("prune equation v' drop 4", "prune equation v' drop 6", 1);
+    let d = located(&src, "`u` has no modes", "field v(x)", "v");
+    assert!(
+        d.help
+            .as_deref()
+            .unwrap_or("")
+            .contains("neglect u in modes"),
+        "{d:?}"
+    );
+}

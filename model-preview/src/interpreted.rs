@@ -9,7 +9,7 @@ use model_gen::codegen::discretize::{Shape as GenShape, TableFactor, TimeFactor}
 use model_gen::codegen::interpret::{interpret_forces, interpret_mass};
 use model_gen::codegen::layout::{layout, Layout, Variant};
 use model_runtime::modal::{compute_tables, Factor, Shape, TableSpec};
-use model_runtime::model::{Basis, Model, ModelDescription, ModelError, TipPayload};
+use model_runtime::model::{Basis, Model, ModelDescription, ModelError};
 use model_runtime::modes::AdmissibleFunctions;
 
 pub struct InterpretedModel {
@@ -55,28 +55,22 @@ pub fn table_spec(t: &model_gen::codegen::layout::TableSpec) -> TableSpec {
     }
 }
 
-/// Every modal table of a layout at parameters `p`, on `basis` with beam length
-/// `length`: what a generated model computes in its constructor.
-pub fn modal_tables(lay: &Layout, p: &[f64], length: f64, basis: Basis) -> Vec<Vec<f64>> {
-    try_modal_tables(lay, p, length, basis).unwrap_or_else(|e| panic!("modal tables: {e}"))
+/// Every modal table of a layout, on `basis` with beam length `length`: what a generated
+/// model computes in its constructor.
+pub fn modal_tables(lay: &Layout, length: f64, basis: Basis) -> Vec<Vec<f64>> {
+    try_modal_tables(lay, length, basis).unwrap_or_else(|e| panic!("modal tables: {e}"))
 }
 
 /// [`modal_tables`], with the basis or quadrature failure as an error.
 pub fn try_modal_tables(
     lay: &Layout,
-    p: &[f64],
     length: f64,
     basis: Basis,
 ) -> Result<Vec<Vec<f64>>, ModelError> {
-    // Each field's basis carries its tip body, as the generated `tip_payloads` does.
-    let forms = model_gen::codegen::tip::mass_form_values(lay, p);
     let bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = lay
         .fields
         .iter()
-        .zip(forms)
-        .map(|((_, _, n), [rho, m, j])| {
-            basis.build_for(*n, length, TipPayload::from_mass_form(rho, m, j, length))
-        })
+        .map(|(_, _, n)| basis.build(*n, length))
         .collect::<Result<_, _>>()?;
     let refs: Vec<&dyn AdmissibleFunctions> = bases
         .iter()
@@ -154,7 +148,7 @@ impl InterpretedModel {
         }
         // A model without a domain has no modal tables; the length only scales the bases.
         let length = desc.length_parameter.map_or(1.0, |k| params[k]);
-        let tables = try_modal_tables(&lay, params, length, basis).map_err(|e| e.to_string())?;
+        let tables = try_modal_tables(&lay, length, basis).map_err(|e| e.to_string())?;
         let is_static = |t: &model_gen::codegen::layout::LaidTerm| {
             t.accel.is_none()
                 && t.time.iter().all(|f| {

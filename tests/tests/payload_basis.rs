@@ -190,12 +190,15 @@ fn payload_eigenfunctions_are_stable_to_14_modes() {
     }
 }
 
-/// The compiled arm (8 modes per field) with its *default* basis, hub held: the generated
-/// `Model::new` reads the tip body off the spec's mass form (mC, and I3C for v, I2C for w),
-/// so its first three frequencies are the loaded beam's over the whole grid. Linearized by
-/// the runtime with θ and d prescribed, gravity and damping off; truth is `exact_roots`.
+/// The compiled arm (8 modes per field) on the payload basis the engine chooses for it:
+/// the generated `tip_payloads` reads the tip body off the spec's mass form (mC, and I3C
+/// for v, I2C for w), `Basis::build_for` makes the loaded beam's modes, and the model is
+/// built on their tables, so its first three frequencies are the loaded beam's over the
+/// whole grid. (Opt-in: `Model::new` still builds the bare cantilever, see
+/// docs/admissible-functions.md.) Linearized by the runtime with θ and d prescribed,
+/// gravity and damping off; truth is `exact_roots`.
 #[test]
-fn the_compiled_arm_default_basis_matches_the_payload_grid() {
+fn the_compiled_arm_on_its_payload_basis_matches_the_payload_grid() {
     use model_runtime::linearize::{
         linearize, symmetric_frequencies, LinearizeOptions, OperatingPoint,
     };
@@ -212,7 +215,18 @@ fn the_compiled_arm_default_basis_matches_the_payload_grid() {
             p[index("mC")] = mu * rho * l;
             p[index("I2C")] = iota * rho * l.powi(3);
             p[index("I3C")] = iota * rho * l.powi(3);
-            let model = Arm8::new(&p, Basis::default()).expect("builds");
+            let bases: Vec<_> = Arm8::tip_payloads(&p)
+                .expect("valid parameters")
+                .into_iter()
+                .map(|t| Basis::Eigenfunctions.build_for(8, l, t).expect("basis"))
+                .collect();
+            let refs: Vec<&dyn AdmissibleFunctions> = bases
+                .iter()
+                .map(|b| b.as_ref() as &dyn AdmissibleFunctions)
+                .collect();
+            let tables =
+                model_runtime::modal::compute_tables(&Arm8::table_specs(), &refs).expect("tables");
+            let model = Arm8::with_tables(&p, tables).expect("builds");
             let n = model.dim();
             let mut effects = desc.all_effects();
             for off in ["gravity", "base_damping", "internal_damping"] {

@@ -677,6 +677,7 @@ pub fn discretize_with(dv: &Derivation, weak_form: bool) -> Result<ModalModel, D
         let mut terms = BTreeMap::new();
         for (m, coef) in &e.terms {
             let b = convert(model, m, None)
+                .and_then(|b| with_modes(model, &fields, b))
                 .map_err(|d| at_equation(model, &a, in_term(model, d, m)))?;
             let t = ModalTerm {
                 time: b.time,
@@ -732,6 +733,7 @@ pub fn discretize_with(dv: &Derivation, weak_form: bool) -> Result<ModalModel, D
             let e = substitute(dv, &eq.total, &eq.coord, eq.leading, eq.drop, &mut audit);
             for (m, coef) in &e.terms {
                 let b = convert(model, m, Some(test))
+                    .and_then(|b| with_modes(model, &fields, b))
                     .map_err(|d| at_equation(model, &eq.coord, in_term(model, d, m)))?;
                 let t = ModalTerm {
                     time: b.time,
@@ -879,6 +881,25 @@ fn symmetrize_mass(model: &Model, mm: &mut ModalModel) -> Result<(), Diagnostic>
         }
     }
     Ok(())
+}
+
+/// A term may only hold fields that get modes: one that was eliminated (`solve`) or has no
+/// equation of its own left would reach the layout as a slot without a basis.
+fn with_modes(model: &Model, fields: &[Sym], b: Builder) -> Result<Builder, Diagnostic> {
+    for f in &b.time {
+        if let TimeFactor::Mode { field, .. } | TimeFactor::Frac { field, .. } = f {
+            if !fields.contains(field) {
+                let name = model.name(*field);
+                return Err(err(format!(
+                    "`{name}` has no modes (it is eliminated, or no equation of its own is left), but this equation still holds it"
+                ))
+                .help(format!(
+                    "prune the term with the equation's `prune` rule, or drop `{name}` from it with `neglect {name} in modes`"
+                )));
+            }
+        }
+    }
+    Ok(b)
 }
 
 /// Point an error of this stage (whose terms carry no spans) at the declaration of the

@@ -669,8 +669,8 @@ impl {name} {{
         desc.validate(p)?;
         let length = {length_code};
         let mut bases = Vec::new();
-        for (n, payload) in Self::MODES.iter().zip(Self::tip_payloads(p)?) {{
-            bases.push(basis.build_for(*n, length, payload)?);
+        for n in Self::MODES {{
+            bases.push(basis.build(*n, length)?);
         }}
         let refs: Vec<&dyn {rt}::modes::AdmissibleFunctions> = bases.iter().map(|b| b.as_ref() as &dyn {rt}::modes::AdmissibleFunctions).collect();
         let tb = {rt}::modal::compute_tables(&Self::table_specs(), &refs)?;

@@ -512,9 +512,10 @@ pub fn emit(
     let mass = e.mass_bodies()?;
     let forces = e.force_body()?;
     let (jacobians, potential) = e.jacobian_and_potential_bodies()?;
+    let payloads = super::tip::payloads_code(&lay.mass_forms, e.rt, |x| param_expr(&lay, x))?;
     Ok([
         e.struct_decl(),
-        e.inherent_impl(spec_path, &coefs, &mass),
+        e.inherent_impl(spec_path, &coefs, &mass, &payloads),
         e.params_struct(),
         e.group_costs(),
         e.model_impl(&mass, &forces, &jacobians, potential.as_deref()),
@@ -830,6 +831,7 @@ impl Emitter<'_> {
         spec_path: Option<&str>,
         coefs: &[String],
         mass: &MassBodies,
+        payloads: &str,
     ) -> String {
         let (rt, name, lay) = (self.rt, self.name, self.lay);
         let field_counts: Vec<String> = lay.fields.iter().map(|f| f.2.to_string()).collect();
@@ -877,6 +879,14 @@ impl {name} {{
         let refs: Vec<&dyn {rt}::modes::AdmissibleFunctions> = bases.iter().map(|b| b.as_ref() as &dyn {rt}::modes::AdmissibleFunctions).collect();
         let tb = {rt}::modal::compute_tables(&Self::table_specs(), &refs)?;
         Self::with_tables(p, tb)
+    }}
+
+    /// Per field, the tip body its basis is built for: the tip terms of the field's mass
+    /// form, from the bodies attached at x = L.
+    pub fn tip_payloads(p: &[f64]) -> Result<Vec<{rt}::model::TipPayload>, {rt}::model::ModelError> {{
+        Self::description().validate(p)?;
+        let length = {length_code};
+        Ok(vec![{payloads}])
     }}
 
     /// Build from precomputed tables (in `table_specs()` order).
@@ -947,6 +957,7 @@ impl {name} {{
             ncoef = lay.terms.len(),
             nflat = lay.flat_len(),
             mass_const = mass.constant,
+            payloads = payloads,
         )
     }
 

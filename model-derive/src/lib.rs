@@ -178,16 +178,25 @@ mod tests {
         (line, col)
     }
 
-    /// A discretize-stage error reaches the compiler located at the spec: the weak form
-    /// cannot project a term whose time derivative is not that of its field (as in
-    /// model-gen's bad_input), and the message points at the field's declaration.
+    /// A discretize-stage error reaches the compiler located at the spec: a term that
+    /// still holds the eliminated axial field (as in model-gen's bad_input) is reported
+    /// at the field whose equation holds it.
     #[test]
     fn discretize_error_points_at_the_spec() {
         let arm = std::fs::read_to_string("../specs/flexible_arm.kane").unwrap();
-        assert_eq!(arm.matches("derivative time -1").count(), 1);
-        let bad = arm.replacen("derivative time -1", "derivative time 0", 1);
+        let mut bad = arm.clone();
+        for (from, to) in [
+            ("moment z^2 = 0", "moment z^2 = rho*Iy/A"),
+            ("derivative time -1", "derivative time 0"),
+            ("prune equation v' drop 4", "prune equation v' drop 6"),
+        ] {
+            assert_eq!(bad.matches(from).count(), 1, "{from}");
+            bad = bad.replacen(from, to, 1);
+        }
         let e = expand_error("discretize.kane", &bad, quote!(modes(v = 2, w = 2)));
-        assert!(e.contains("discretize.kane:"), "{e}");
+        assert!(e.contains("has no modes"), "{e}");
+        let (line, _) = at(&bad, "field v(x)");
+        assert!(e.contains(&format!("discretize.kane:{line}:")), "{e}");
         assert!(e.contains('^'), "a caret under the spec text:\n{e}");
     }
 

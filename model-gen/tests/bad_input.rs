@@ -314,3 +314,24 @@ fn an_eliminated_field_left_in_an_equation_is_located() {
         "{d:?}"
     );
 }
+
+#[test]
+fn a_product_of_many_modal_amplitudes_is_refused_not_ground_through() {
+    // Found by `cargo fuzz run spec_pipeline` (a timeout: 10.9 s in discretization): the
+    // arm mutated to keep nearly everything gave terms like w'@L^7 dot(w')@L, whose
+    // canonical form was searched over every renaming of nine slots.
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../fuzz/corpus/spec_pipeline/many_amplitudes.kane"
+    );
+    let src = std::fs::read_to_string(path).expect("the corpus file is readable");
+    let diags = diagnostics(src.clone());
+    let d = diags
+        .iter()
+        .find(|d| d.message.contains("modal amplitudes"))
+        .unwrap_or_else(|| panic!("a bound on the amplitudes: {diags:?}"));
+    assert!(
+        d.span.end > d.span.start && d.span.end <= src.len(),
+        "{d:?}"
+    );
+}

@@ -112,11 +112,23 @@ struct Builder {
     slots: u8,
 }
 
+/// Modal amplitudes one term may multiply (its summed slots, the test function's
+/// included). Terms are kept canonical by trying every renaming of their slots, which
+/// grows as the factorial: a fuzzed spec with nothing pruned made products of ten
+/// amplitudes and ran for over 10 s. The shipped arms need at most five.
+const MAX_SLOTS: u8 = 7;
+
 impl Builder {
-    fn slot(&mut self) -> u8 {
+    fn slot(&mut self) -> Result<u8, Diagnostic> {
         let s = self.slots;
+        if s >= MAX_SLOTS {
+            return Err(err(format!(
+                "a term multiplies more than {MAX_SLOTS} modal amplitudes, more than the discretization handles"
+            ))
+            .help("such high products are normally pruned: check the orders of the fields and `derivative time`/`derivative space`, or add a `prune` rule"));
+        }
         self.slots += 1;
-        s
+        Ok(s)
     }
 }
 
@@ -131,7 +143,7 @@ fn shape_of(
             match a {
                 Atom::Var(_) => out.push(Shape::Power(1)),
                 Atom::Field { sym, dt, dx, at: Point::Var } => {
-                    let s = b.slot();
+                    let s = b.slot()?;
                     b.time.push(TimeFactor::Mode { slot: s, field: *sym, dt: *dt });
                     out.push(Shape::Mode { slot: s, field: *sym, dx: *dx });
                 }
@@ -142,7 +154,7 @@ fn shape_of(
                 }
                 Atom::Frac { arg, .. } => match arg.0.as_slice() {
                     [(Atom::Field { sym, dt: 0, dx, at: Point::Var }, 1)] => {
-                        let s = b.slot();
+                        let s = b.slot()?;
                         b.time.push(TimeFactor::Frac { slot: s, field: *sym });
                         out.push(Shape::Mode { slot: s, field: *sym, dx: *dx });
                     }
@@ -191,7 +203,7 @@ enum Test {
 fn convert(model: &Model, m: &Monomial, test: Option<(Sym, Test)>) -> Result<Builder, Diagnostic> {
     let mut b = Builder::default();
     if let Some((f, k)) = test {
-        let s = b.slot();
+        let s = b.slot()?;
         match k {
             Test::Domain(k) => b.pointwise.push(Shape::Mode {
                 slot: s,
@@ -230,14 +242,14 @@ fn convert(model: &Model, m: &Monomial, test: Option<(Sym, Test)>) -> Result<Bui
             }
             Atom::Field { sym, dt, dx, at: Point::Hi } => {
                 for _ in 0..*p {
-                    let s = b.slot();
+                    let s = b.slot()?;
                     b.time.push(TimeFactor::Mode { slot: s, field: *sym, dt: *dt });
                     b.table.push(TableFactor::Tip { slot: s, field: *sym, dx: *dx });
                 }
             }
             Atom::Frac { arg, .. } if matches!(arg.0.as_slice(), [(Atom::Field { at: Point::Hi, dt: 0, .. }, 1)]) => {
                 if let [(Atom::Field { sym, dx, .. }, 1)] = arg.0.as_slice() {
-                    let s = b.slot();
+                    let s = b.slot()?;
                     b.time.push(TimeFactor::Frac { slot: s, field: *sym });
                     b.table.push(TableFactor::Tip { slot: s, field: *sym, dx: *dx });
                 }

@@ -188,3 +188,14 @@ fn eval_time(lay: &Layout, time: &[TimeFactor], model: &Model, idx: &[usize], at
     let _ = model;
     v
 }
+
+/// Per field, [density, tip mass, tip inertia] at parameter values `p` (layout order):
+/// what the generated `tip_payloads` evaluates. Here rather than in `tip`, which the
+/// layout uses, so that no module circle forms.
+pub fn mass_form_values(lay: &Layout, p: &[f64]) -> Vec<[f64; 3]> {
+    let value = |e: &crate::algebra::expr::Expr| eval_coef(lay, e, p);
+    lay.mass_forms
+        .iter()
+        .map(|f| [value(&f.density), value(&f.tip_mass), value(&f.tip_inertia)])
+        .collect()
+}

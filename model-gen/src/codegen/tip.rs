@@ -72,16 +72,6 @@ pub fn payloads_code(
     Ok(entries.join(",\n"))
 }
 
-/// Per field, [density, tip mass, tip inertia] at parameter values `p` (layout order):
-/// what the generated `tip_payloads` evaluates (for an interpreter).
-pub fn mass_form_values(lay: &crate::codegen::layout::Layout, p: &[f64]) -> Vec<[f64; 3]> {
-    let value = |e: &Expr| crate::codegen::interpret::eval_coef(lay, e, p);
-    lay.mass_forms
-        .iter()
-        .map(|f| [value(&f.density), value(&f.tip_mass), value(&f.tip_inertia)])
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

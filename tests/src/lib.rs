@@ -85,3 +85,37 @@ pub fn assert_same(dv: &Derivation, what: &str, engine: &Expr, hand_text: &str) 
         );
     }
 }
+
+/// The linearization at rest (t = 0, q = u = 0, inputs 0) with the effects named in `off`
+/// switched off and the coordinates `prescribed` held: the free vibration whose
+/// frequencies the tests hold against exact frequency equations.
+pub fn linearize_at_rest(
+    model: &dyn model_runtime::model::Model,
+    off: &[&str],
+    prescribed: Vec<usize>,
+) -> model_runtime::linearize::Linearization {
+    use model_runtime::linearize::{linearize, LinearizeOptions, OperatingPoint};
+    let desc = model.description();
+    let n = model.dim();
+    let mut effects = desc.all_effects();
+    for name in off {
+        let k = desc
+            .effects
+            .iter()
+            .position(|e| e.name == *name)
+            .unwrap_or_else(|| panic!("the model has an effect `{name}`"));
+        effects &= !(1u64 << k);
+    }
+    let op = OperatingPoint {
+        t: 0.0,
+        q: vec![0.0; n],
+        u: vec![0.0; n],
+        inputs: vec![0.0; desc.inputs.len()],
+        effects,
+    };
+    let opts = LinearizeOptions {
+        prescribed,
+        ..Default::default()
+    };
+    linearize(model, &op, &opts).expect("linearizes")
+}

@@ -199,10 +199,8 @@ fn payload_eigenfunctions_are_stable_to_14_modes() {
 /// gravity and damping off; truth is `exact_roots`.
 #[test]
 fn the_compiled_arm_on_its_payload_basis_matches_the_payload_grid() {
-    use model_runtime::linearize::{
-        linearize, symmetric_frequencies, LinearizeOptions, OperatingPoint,
-    };
-    use model_runtime::model::{Basis, Model};
+    use model_runtime::linearize::symmetric_frequencies;
+    use model_runtime::model::Basis;
     use workspace_tests::models::Arm8;
 
     let desc = Arm8::description();
@@ -227,24 +225,11 @@ fn the_compiled_arm_on_its_payload_basis_matches_the_payload_grid() {
             let tables =
                 model_runtime::modal::compute_tables(&Arm8::table_specs(), &refs).expect("tables");
             let model = Arm8::with_tables(&p, tables).expect("builds");
-            let n = model.dim();
-            let mut effects = desc.all_effects();
-            for off in ["gravity", "base_damping", "internal_damping"] {
-                let k = desc.effects.iter().position(|e| e.name == off).expect(off);
-                effects &= !(1u64 << k);
-            }
-            let op = OperatingPoint {
-                t: 0.0,
-                q: vec![0.0; n],
-                u: vec![0.0; n],
-                inputs: vec![0.0; desc.inputs.len()],
-                effects,
-            };
-            let opts = LinearizeOptions {
-                prescribed: vec![0, 1],
-                ..Default::default()
-            };
-            let lin = linearize(&model, &op, &opts).expect("linearizes");
+            let lin = workspace_tests::linearize_at_rest(
+                &model,
+                &["gravity", "base_damping", "internal_damping"],
+                vec![0, 1],
+            );
             let exact = exact_roots(mu, iota, 3);
             for (field, second_moment) in [("v", "Iz"), ("w", "Iy")] {
                 let o = desc.coordinate(field).expect(field).offset;

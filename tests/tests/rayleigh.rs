@@ -12,10 +12,8 @@
 //! The model: the interpreted spec (model-preview) linearized with θ and d held, gravity,
 //! damping and the payload off, hub-fixed Ritz on the default basis.
 
-use model_runtime::linearize::{
-    linearize, symmetric_frequencies, LinearizeOptions, OperatingPoint,
-};
-use model_runtime::model::{Basis, Model};
+use model_runtime::linearize::symmetric_frequencies;
+use model_runtime::model::Basis;
 use nalgebra::DMatrix;
 use workspace_tests::interpreted::InterpretedModel;
 use workspace_tests::models::Arm6;
@@ -95,24 +93,11 @@ fn ritz_roots(s: f64, basis: Basis) -> Vec<f64> {
         &p,
         basis,
     );
-    let n = model.dim();
-    let mut effects = desc.all_effects();
-    for off in ["gravity", "base_damping", "internal_damping"] {
-        let k = desc.effects.iter().position(|e| e.name == off).expect(off);
-        effects &= !(1u64 << k);
-    }
-    let op = OperatingPoint {
-        t: 0.0,
-        q: vec![0.0; n],
-        u: vec![0.0; n],
-        inputs: vec![0.0; desc.inputs.len()],
-        effects,
-    };
-    let opts = LinearizeOptions {
-        prescribed: vec![0, 1],
-        ..Default::default()
-    };
-    let lin = linearize(&model, &op, &opts).expect("linearizes");
+    let lin = workspace_tests::linearize_at_rest(
+        &model,
+        &["gravity", "base_damping", "internal_damping"],
+        vec![0, 1],
+    );
     let o = desc.coordinate("v").expect("v").offset;
     let idx: Vec<usize> = (0..6).map(|k| lin.reduced_index(o + k).unwrap()).collect();
     let sub = |x: &DMatrix<f64>| DMatrix::from_fn(6, 6, |i, j| x[(idx[i], idx[j])]);

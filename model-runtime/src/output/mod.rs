@@ -4,7 +4,7 @@
 //! File formats: `docs/scenes.md` ("Output files").
 
 mod csv;
-mod plot;
+pub(crate) mod plot;
 mod progress;
 mod summary;
 

@@ -40,7 +40,8 @@ pub struct LinePlot<'a> {
     pub size: Option<(u32, u32)>,
 }
 
-const PALETTE: [RGBColor; 8] = [
+/// Series colours of every plot the runtime draws (the study's too), cycled.
+pub(crate) const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -49,10 +50,12 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(23, 190, 207),
+    RGBColor(188, 189, 34),
+    RGBColor(127, 127, 127),
 ];
 const LEFT_AREA: u32 = 90;
 const MARGIN: u32 = 14;
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 /// Nice tick positions covering `[lo, hi]` (about `target` of them, step 1, 2 or 5 × 10ᵏ)
 /// and the step. Each tick is an integer multiple of the step, computed without

@@ -167,6 +167,23 @@ pub struct Setting {
 }
 
 impl Setting {
+    /// The scene's own setting, to be varied by one knob: its model, modes, solver and
+    /// damping, the default basis, every effect it has on.
+    fn of_scene(base: &Scene, knob: Knob, series: String, label: String) -> Setting {
+        Setting {
+            knob,
+            series,
+            label,
+            model: base.model.clone(),
+            modes: base.modes.clone(),
+            basis: "eigenfunctions".into(),
+            basis_value: Basis::Eigenfunctions,
+            solver: base.solver,
+            damping: base.damping,
+            effects_off: vec![],
+        }
+    }
+
     /// Equal settings on one line are one run; on two lines (the scene's own setting
     /// is a point of the modes line and of its integrator's line) each line keeps it.
     fn key(&self) -> String {
@@ -287,18 +304,12 @@ pub fn study(source: &str, file: &str, options: &StudyOptions) -> Result<StudyRe
 
     // The base run tells whether the damping is fractional (the kernel knob) and which
     // tip channels the scene has.
-    let base_setting = Setting {
-        knob: Knob::Solver,
-        series: String::new(),
-        label: "the scene as given".into(),
-        model: base.model.clone(),
-        modes: base.modes.clone(),
-        basis: "eigenfunctions".into(),
-        basis_value: Basis::Eigenfunctions,
-        solver: base.solver,
-        damping: base.damping,
-        effects_off: vec![],
-    };
+    let base_setting = Setting::of_scene(
+        &base,
+        Knob::Solver,
+        String::new(),
+        "the scene as given".into(),
+    );
     let probe = run_once(
         &base_setting,
         source,
@@ -567,18 +578,8 @@ fn settings(
     notes: &mut Vec<String>,
 ) -> Vec<Setting> {
     let mut out: Vec<Setting> = Vec::new();
-    let mk = |knob: Knob, series: String, label: String| Setting {
-        knob,
-        series,
-        label,
-        model: base.model.clone(),
-        modes: base.modes.clone(),
-        basis: "eigenfunctions".into(),
-        basis_value: Basis::Eigenfunctions,
-        solver: base.solver,
-        damping: base.damping,
-        effects_off: vec![],
-    };
+    let mk =
+        |knob: Knob, series: String, label: String| Setting::of_scene(base, knob, series, label);
     let compiled = crate::registry::models();
     let own_variants: Vec<BTreeMap<String, usize>> = compiled
         .iter()

@@ -7,19 +7,7 @@ use plotters::prelude::*;
 
 use super::{Row, StudyReport};
 
-const PALETTE: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(23, 190, 207),
-    RGBColor(188, 189, 34),
-    RGBColor(127, 127, 127),
-];
-const FONT: &str = "sans-serif";
+use crate::output::plot::{FONT, PALETTE};
 
 /// One plot per cost measure: (file name, SVG text).
 pub fn plots(s: &StudyReport) -> Result<Vec<(String, String)>, String> {

@@ -1,14 +1,14 @@
 //! Assumed-modes discretization of the beam fields: admissible functions, the
-//! Gauss–Legendre quadrature that integrates their products to round-off, the modal
-//! tables the generated code reads, and exact frequency equations used as independent
-//! truth by physics tests.
+//! Gauss–Legendre quadrature that integrates their products to round-off, and exact
+//! frequency equations used as independent truth by physics tests.
 //!
 //! Layout (one job per file):
 //! - [`gauss`]: Gauss–Legendre nodes and weights on [-1, 1].
 //! - [`quadrature`]: composite rule on [a, b] with integrate / outboard / inboard operators.
 //! - [`basis`]: the [`AdmissibleFunctions`] trait, polynomials and closure-supplied bases.
 //! - [`cantilever`]: clamped-free eigenfunctions in a stable form, and their roots.
-//! - [`tables`]: modal-integral tables computed once per parameter set.
+//! - `tables` (test builds only): modal-integral tables, which the basis tests use to run
+//!   Rayleigh–Ritz independently of the generated code (that code integrates its own terms).
 //! - [`frequency`]: exact frequency equations (tip mass, tip rotary inertia).
 //!
 //! Indexing: mode indices are 0-based everywhere (`i = 0` is the first mode); functions
@@ -21,7 +21,8 @@ pub mod frequency;
 pub mod gauss;
 pub mod quadrature;
 mod roots;
-pub mod tables;
+#[cfg(test)]
+mod tables;
 #[cfg(test)]
 mod tests;
 
@@ -34,4 +35,3 @@ pub use frequency::{
 };
 pub use gauss::{gauss_legendre, GaussLegendre};
 pub use quadrature::Quadrature;
-pub use tables::{product_table, ModalTables};

@@ -14,7 +14,6 @@ use nalgebra::{DMatrix, DVector};
 /// The basis sampled on a quadrature of its domain [0, L], with tip and root values.
 #[derive(Debug, Clone)]
 pub struct ModalTables {
-    name: String,
     length: f64,
     quad: Quadrature,
     /// samples[d](m, i) = φ_i^(d)(x_m).
@@ -36,7 +35,6 @@ impl ModalTables {
         let root = ends.iter().map(|m| m.row(0).transpose()).collect();
         let tip = ends.iter().map(|m| m.row(1).transpose()).collect();
         Ok(Self {
-            name: basis.name().to_string(),
             length: l,
             quad,
             samples,
@@ -53,16 +51,8 @@ impl ModalTables {
         Self::new(basis, Quadrature::for_basis(basis, max_power)?)
     }
 
-    pub fn name(&self) -> &str {
-        &self.name
-    }
-
     pub fn length(&self) -> f64 {
         self.length
-    }
-
-    pub fn count(&self) -> usize {
-        self.samples[0].ncols()
     }
 
     pub fn quadrature(&self) -> &Quadrature {

@@ -2,6 +2,7 @@
 //! against the textbook one, and the exact tip-mass roots against Rayleigh–Ritz.
 
 use super::*;
+use super::tables::*;
 use nalgebra::DMatrix;
 
 fn max_abs(m: &DMatrix<f64>) -> f64 {

@@ -1,8 +1,9 @@
 //! Spec errors surface as compile errors of `#[model]` (trybuild compile-fail tests in
-//! `tests/ui/`): a wrong partial velocity in the spec is reported at the spec's
-//! `file:line:col` with a caret under the offending entry; so are an error of the
-//! discretize stage (a term the weak form cannot project) and one of the emit stage (a
-//! rotation angle not linear in the coordinates, located at its equation's coordinate);
+//! `tests/ui/`, kept in this crate so that trybuild's project depends on the macro alone):
+//! a wrong partial velocity in the spec is reported at the spec's `file:line:col` with a
+//! caret under the offending entry; so are an error of the discretize stage (a term the
+//! weak form cannot project) and one of the emit stage (a rotation angle not linear in the
+//! coordinates, located at its equation's coordinate);
 //! a mode count for a name that is not a field is rejected.
 //!
 //! `#[model(spec = ...)]` resolves the spec against `CARGO_MANIFEST_DIR`, which inside
@@ -45,8 +46,8 @@ fn mirror_kane_files(from: &Path, to: &Path) {
 fn spec_errors_are_compile_errors() {
     let here = Path::new(env!("CARGO_MANIFEST_DIR"));
     let project = trybuild_project_dir();
-    mirror_kane_files(&here.join("ui"), &project.join("ui"));
+    mirror_kane_files(&here.join("tests").join("ui"), &project.join("ui"));
     mirror_kane_files(&here.join("..").join("specs"), &project.join("specs"));
     let t = trybuild::TestCases::new();
-    t.compile_fail("ui/*.rs");
+    t.compile_fail("tests/ui/*.rs");
 }

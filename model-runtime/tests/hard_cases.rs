@@ -583,7 +583,7 @@ fn long_run_energy_drift_is_bounded_without_numerical_dissipation() {
 /// The full long run (1000 first-mode periods, 191.5 s) per integrator: the energy drift
 /// max |E(t) − E(0)| / E(0) and the final E/E(0) − 1, printed as the table of
 /// docs/hard-cases.md. Not in CI (about five minutes):
-/// `cargo test --release -p model-runtime --test hard_cases full_ -- --ignored --nocapture`.
+/// `cargo test --release -p model-runtime --test all hard_cases::full_ -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn full_long_run_energy_drift_per_integrator() {

@@ -257,6 +257,15 @@ fn the_same_spec_gives_byte_identical_code_and_report() {
 
 const DUMP_ENV: &str = "SPEC_REBUILD_DUMP";
 
+/// The helper's test name in this binary: its module path without the crate's name
+/// (files are modules of tests/main.rs).
+fn dump_test_name() -> String {
+    match module_path!().split_once("::") {
+        Some((_crate, module)) => format!("{module}::dump_outputs"),
+        None => "dump_outputs".to_string(),
+    }
+}
+
 #[test]
 #[ignore = "helper of deterministic_across_processes"]
 fn dump_outputs() {
@@ -277,7 +286,7 @@ fn deterministic_across_processes() {
             std::process::id()
         ));
         let status = std::process::Command::new(&exe)
-            .args(["--ignored", "--exact", "dump_outputs", "--test-threads=1"])
+            .args(["--ignored", "--exact", &dump_test_name(), "--test-threads=1"])
             .env(DUMP_ENV, &path)
             .stdout(std::process::Stdio::null())
             .status()

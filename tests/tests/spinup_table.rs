@@ -6,7 +6,7 @@
 //! how large the curvature terms are that a bending moment EI v'' lacks.
 //!
 //! About four minutes on this machine, so it is run on request:
-//! `cargo test --release -p workspace-tests --test spinup_table -- --ignored --nocapture`.
+//! `cargo test --release -p workspace-tests --test all spinup_table:: -- --ignored --nocapture`.
 //! The fast checks of the same models are in spinup.rs and foreshortening_spinup.rs.
 
 use workspace_tests::elastica_reference;

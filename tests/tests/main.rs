@@ -35,7 +35,10 @@ fn every_test_file_is_a_module_of_this_binary() {
     let mut missing = Vec::new();
     for entry in std::fs::read_dir(&dir).expect("the tests directory") {
         let path = entry.expect("a directory entry").path();
-        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or_default();
         if path.extension().is_some_and(|x| x == "rs")
             && stem != "main"
             && !main.contains(&format!("\nmod {stem};\n"))
@@ -43,5 +46,8 @@ fn every_test_file_is_a_module_of_this_binary() {
             missing.push(path.display().to_string());
         }
     }
-    assert!(missing.is_empty(), "add `mod NAME;` to tests/main.rs for: {missing:?}");
+    assert!(
+        missing.is_empty(),
+        "add `mod NAME;` to tests/main.rs for: {missing:?}"
+    );
 }

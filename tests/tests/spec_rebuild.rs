@@ -286,7 +286,12 @@ fn deterministic_across_processes() {
             std::process::id()
         ));
         let status = std::process::Command::new(&exe)
-            .args(["--ignored", "--exact", &dump_test_name(), "--test-threads=1"])
+            .args([
+                "--ignored",
+                "--exact",
+                &dump_test_name(),
+                "--test-threads=1",
+            ])
             .env(DUMP_ENV, &path)
             .stdout(std::process::Stdio::null())
             .status()

@@ -1,8 +1,8 @@
 //! Cross-module tests: tables against analytic values, the stable eigenfunction form
 //! against the textbook one, and the exact tip-mass roots against Rayleigh–Ritz.
 
-use super::*;
 use super::tables::*;
+use super::*;
 use nalgebra::DMatrix;
 
 fn max_abs(m: &DMatrix<f64>) -> f64 {

@@ -302,6 +302,19 @@ pub struct Point<'a> {
     pub effects: u64,
 }
 
+/// A term the spec's pruning dropped, as the validity monitor names it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrunedTerm {
+    /// The equation it was dropped from: its virtual displacement in spec syntax.
+    pub equation: String,
+    /// The term in spec syntax.
+    pub term: String,
+    /// The rule that dropped it and where the rule is (`file:line:col`).
+    pub rule: String,
+    /// The spec's bound on its ratio to the kept terms (epsilon²: docs/hard-cases.md).
+    pub bound: f64,
+}
+
 /// The outputs of [`Model::force_jacobians`], each row-major `dim x dim`.
 #[derive(Debug)]
 pub struct Jacobians<'a> {
@@ -384,6 +397,25 @@ pub trait Model: Send + Sync {
     /// the energy balance.
     fn potential_energy(&self, q: &[f64], effects: u64) -> Result<f64, ModelError> {
         line_integral_potential(self, q, effects)
+    }
+
+    /// The dropped terms [`Model::pruned_ratios`] evaluates; empty when the model cannot
+    /// (generated models carry no pruned terms, to stay lean: docs/hard-cases.md).
+    fn pruned_terms(&self) -> &[PrunedTerm] {
+        &[]
+    }
+
+    /// Per term of [`Model::pruned_terms`], into `ratios`: its generalized force over the
+    /// sum of the kept terms' magnitudes in the same equation (for a field, the largest of
+    /// its modal equations' values over the largest of their kept sums), at `at` with the
+    /// accelerations `accel` (all coordinates).
+    fn pruned_ratios(
+        &self,
+        _at: &Point,
+        _accel: &[f64],
+        _ratios: &mut [f64],
+    ) -> Result<(), ModelError> {
+        Ok(())
     }
 
     /// Value at the end of the domain (x = L) of field `field` (index among the fields, in

@@ -6,10 +6,10 @@
 //! model's runs.
 
 use model_gen::codegen::discretize::{Shape as GenShape, TableFactor, TimeFactor};
-use model_gen::codegen::interpret::{interpret_forces, interpret_mass};
+use model_gen::codegen::interpret::{interpret_forces, interpret_mass, interpret_terms, State};
 use model_gen::codegen::layout::{layout, Layout, Variant};
 use model_runtime::modal::{compute_tables, Factor, Shape, TableSpec};
-use model_runtime::model::{Basis, Model, ModelDescription, ModelError};
+use model_runtime::model::{Basis, Model, ModelDescription, ModelError, PrunedTerm};
 use model_runtime::modes::AdmissibleFunctions;
 
 pub struct InterpretedModel {
@@ -23,6 +23,16 @@ pub struct InterpretedModel {
     tables: Vec<Vec<f64>>,
     params: Vec<f64>,
     desc: ModelDescription,
+    basis: Basis,
+    pruned_terms: Vec<PrunedTerm>,
+    pruned: Vec<PrunedEval>,
+}
+
+/// A dropped term laid out alone, with its tables and the state rows of its equation.
+struct PrunedEval {
+    lay: Layout,
+    tables: Vec<Vec<f64>>,
+    rows: std::ops::Range<usize>,
 }
 
 fn shape(s: &GenShape) -> Shape {
@@ -197,7 +207,39 @@ impl InterpretedModel {
             tables,
             params: params.to_vec(),
             desc,
+            basis,
+            pruned_terms: Vec::new(),
+            pruned: Vec::new(),
         })
+    }
+
+    /// The dropped terms the validity monitor evaluates, each laid out alone at this
+    /// model's mode counts (`model_gen::codegen::pruned`), on this model's modes.
+    pub fn with_pruned(mut self, parts: Vec<(PrunedTerm, Layout)>) -> Result<Self, String> {
+        let length = self.desc.length_parameter.map_or(1.0, |k| self.params[k]);
+        for (term, mut lay) in parts {
+            // The same admissible functions as the kept terms, whatever the part's own
+            // mass form would choose.
+            lay.mass_forms = self.lay.mass_forms.clone();
+            let tables = try_modal_tables(&lay, length, self.basis).map_err(|e| e.to_string())?;
+            let Some(row) = lay.terms.first().map(|t| t.row) else {
+                continue;
+            };
+            let start = lay.row_offset(row);
+            let count = match row {
+                model_gen::codegen::discretize::Row::Field(f) => {
+                    lay.field_index(f).map_or(1, |i| lay.fields[i].2)
+                }
+                model_gen::codegen::discretize::Row::Coord(_) => 1,
+            };
+            self.pruned_terms.push(term);
+            self.pruned.push(PrunedEval {
+                lay,
+                tables,
+                rows: start..start + count,
+            });
+        }
+        Ok(self)
     }
 
     /// The mass matrix, row-major, effects in `on`.
@@ -275,6 +317,53 @@ impl Model for InterpretedModel {
             v -= q.iter().zip(&f).map(|(a, b)| a * b).sum::<f64>() / (*k as f64 + 1.0);
         }
         Ok(v)
+    }
+
+    fn pruned_terms(&self) -> &[PrunedTerm] {
+        &self.pruned_terms
+    }
+
+    fn pruned_ratios(
+        &self,
+        at: &model_runtime::model::Point,
+        accel: &[f64],
+        ratios: &mut [f64],
+    ) -> Result<(), ModelError> {
+        model_runtime::model::check_len("pruned ratios", ratios.len(), self.pruned.len())?;
+        let state = State {
+            q: at.q,
+            u: at.u,
+            inputs: at.inputs,
+            frac: at.frac,
+            on: at.effects,
+        };
+        let (_, kept) = interpret_terms(
+            &self.lay,
+            &self.params,
+            &self.tables,
+            &self.model,
+            &state,
+            accel,
+        );
+        for (r, p) in ratios.iter_mut().zip(&self.pruned) {
+            let (value, _) =
+                interpret_terms(&p.lay, &self.params, &p.tables, &self.model, &state, accel);
+            let top = |v: &[f64]| {
+                v[p.rows.clone()]
+                    .iter()
+                    .fold(0.0_f64, |a, b| a.max(b.abs()))
+            };
+            let scale = top(&kept);
+            let v = top(&value);
+            *r = if scale > 0.0 {
+                v / scale
+            } else if v == 0.0 {
+                0.0
+            } else {
+                f64::INFINITY
+            };
+        }
+        Ok(())
     }
 
     fn tip_value(&self, field: usize, q: &[f64]) -> f64 {

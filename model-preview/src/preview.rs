@@ -16,6 +16,7 @@ use model_gen::ModalModel;
 use model_runtime::driver::{self, DriverError, RunOptions, RunReport};
 use model_runtime::model::{
     Basis, Constraint, CoordinateDesc, EffectDesc, Model, ModelDescription, ParameterDesc,
+    PrunedTerm,
 };
 use model_runtime::registry::{self, CompiledModel};
 use model_runtime::scene::{self, Scene, SceneErrors, Variant};
@@ -46,6 +47,11 @@ pub struct PreviewSpec {
     dv: Derivation,
     mm: ModalModel,
     decl: RuntimeDecl,
+    /// The dropped terms, each named with its rule's location, for the validity monitor.
+    pruned: Vec<(PrunedTerm, ModalModel)>,
+    /// Dropped terms the monitor cannot evaluate: not projected on the modes (more modal
+    /// amplitudes than a term may have) or not laid out (an acceleration times a rate).
+    pub pruned_unevaluated: usize,
     /// The spec's file name, for messages.
     shown: String,
     /// Seconds from reading the spec to its discretization.
@@ -76,10 +82,36 @@ impl PreviewSpec {
         let mm = model_gen::discretize(&dv).map_err(|d| render(std::slice::from_ref(&d)))?;
         let fields: Vec<&str> = mm.fields.iter().map(|f| dv.model.name(*f)).collect();
         let decl = runtime_decl(&spec, &dv, &fields).map_err(|d| render(&d))?;
+        let (parts, unprojected) = model_gen::codegen::pruned::pruned_parts(&dv);
+        let unlaid = parts
+            .iter()
+            .filter(|p| layout(&dv.model, &p.modal, &any_variant(&p.modal, &dv)).is_err())
+            .count();
+        let pruned = parts
+            .into_iter()
+            .map(|p| {
+                let at = p
+                    .span
+                    .map(|s| {
+                        let (line, col) = source_diagnostics::line_col(source, s.start);
+                        format!(" ({shown}:{line}:{col})")
+                    })
+                    .unwrap_or_default();
+                let term = PrunedTerm {
+                    equation: p.equation,
+                    term: p.term,
+                    rule: format!("{}{at}", p.rule),
+                    bound: p.bound,
+                };
+                (term, p.modal)
+            })
+            .collect();
         Ok(Self {
             dv,
             mm,
             decl,
+            pruned,
+            pruned_unevaluated: unprojected + unlaid,
             shown: shown.to_string(),
             prepare_s: t0.elapsed().as_secs_f64(),
         })
@@ -241,7 +273,23 @@ impl PreviewSpec {
                 values[k] = p.value;
             }
         }
+        let mut variant = GenVariant::default();
+        for (f, n) in &modes {
+            variant.modes.insert(f.clone(), *n);
+        }
+        // A dropped term the layout cannot take (an acceleration times a rate: no mass
+        // matrix has it) is left out, counted in `pruned_unevaluated`.
+        let parts = self
+            .pruned
+            .iter()
+            .filter_map(|(term, mm)| {
+                layout(&self.dv.model, mm, &variant)
+                    .ok()
+                    .map(|l| (term.clone(), l))
+            })
+            .collect::<Vec<_>>();
         InterpretedModel::from_layout(self.dv.model.clone(), lay, desc, &values, basis)
+            .and_then(|m| m.with_pruned(parts))
             .map_err(PreviewError::Model)
     }
 
@@ -276,6 +324,15 @@ impl PreviewSpec {
             start,
         )?)
     }
+}
+
+/// One mode per field: whether a part lays out does not depend on the counts.
+fn any_variant(mm: &ModalModel, dv: &Derivation) -> GenVariant {
+    let mut v = GenVariant::default();
+    for f in &mm.fields {
+        v.modes.insert(dv.model.name(*f).to_string(), 1);
+    }
+    v
 }
 
 /// Mean seconds per right-hand side (mass matrix and forces) of `model` at the scene's

@@ -289,3 +289,252 @@ fn mode_count_refinement_of_the_discontinuous_inputs() {
         }
     }
 }
+
+/// A prescribed motion whose acceleration jumps (`rate-ramp`: θ̈ = Ω/Ts, then 0 at Ts).
+/// The jump is a step in the right-hand side of every bending mode (the drive's inertial
+/// load). RK4 on steps that land on it keeps order 4 (each step sees a smooth right-hand
+/// side). Stepping across it, one step's quadrature of the step function is off by
+/// O(h)·jump (with Simpson's weights, (θ − 1/6)·h·jump for the jump at θh into the step
+/// when θ < 1/2, (1/6 − θ)·h·jump past it), so the run is first order. Ts = 1 s lies at
+/// θ = 1/3, 2/3, 1/3 of the steps 3, 1.5, 0.75 ms: the same |1/6|·h·jump each time, so the
+/// ratio of differences is exactly 2 up to the smooth O(h⁴) part.
+#[test]
+fn prescribed_acceleration_jump_is_fourth_order_on_the_corner_and_first_across_it() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    // Ts = 0.99 s is a multiple of 3, 1.5 and 0.75 ms: every step sequence lands on it.
+    for p in orders("rate_ramp_corner.toml", rk4(3e-3), &["v_tip"], tmp.path()) {
+        assert!((3.8..4.4).contains(&p), "landing on the jump: order {p}");
+    }
+    // The corner moved to Ts = 1 s and hidden from the integrators: steps straddle it.
+    let across = |dt: f64, k: usize| {
+        let mut s = load("rate_ramp_corner.toml", |t| {
+            t.replace(
+                "omega = 0.5, ts = 0.99 }",
+                "omega = 0.5, ts = 1.0, stop_at_corner = false }",
+            )
+        });
+        s.solver = Solver::Rk4 { dt };
+        run(s, &tmp.path().join(format!("across-{k}")), &["v_tip"]).0[0].clone()
+    };
+    let runs: Vec<Vec<f64>> = [3e-3, 1.5e-3, 0.75e-3]
+        .iter()
+        .enumerate()
+        .map(|(k, &dt)| across(dt, k))
+        .collect();
+    let d1 = max_diff(&runs[0], &runs[1]);
+    let d2 = max_diff(&runs[1], &runs[2]);
+    let p = (d1 / d2).log2();
+    println!("rate_ramp_corner across the jump v_tip: differences {d1:.3e}, {d2:.3e}; observed order {p:.3}");
+    assert!(
+        (0.85..1.2).contains(&p),
+        "stepping across the jump: order {p}"
+    );
+    // The same corner announced: the integrators split the straddling step and are back
+    // at fourth order.
+    let mut stopped = Vec::new();
+    for (k, dt) in [3e-3, 1.5e-3, 0.75e-3].into_iter().enumerate() {
+        let mut s = load("rate_ramp_corner.toml", |t| {
+            t.replace("omega = 0.5, ts = 0.99 }", "omega = 0.5, ts = 1.0 }")
+        });
+        s.solver = Solver::Rk4 { dt };
+        stopped.push(run(s, &tmp.path().join(format!("stop-{k}")), &["v_tip"]).0[0].clone());
+    }
+    let d1 = max_diff(&stopped[0], &stopped[1]);
+    let d2 = max_diff(&stopped[1], &stopped[2]);
+    let p = (d1 / d2).log2();
+    println!("rate_ramp_corner stopping at the jump v_tip: differences {d1:.3e}, {d2:.3e}; observed order {p:.3}");
+    assert!(p > 3.0, "splitting the step at the jump: order {p}");
+}
+
+// ------------------------------------------------------------- the pruned-term ratio
+
+/// The paper's arm through the interpreter, which carries the pruned terms.
+fn arm_preview() -> model_preview::preview::PreviewSpec {
+    let spec = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/flexible_arm.kane");
+    model_preview::preview::PreviewSpec::load(&spec).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn preview_run(
+    preview: &model_preview::preview::PreviewSpec,
+    path: &Path,
+    edit: impl Fn(String) -> String,
+    dir: &Path,
+) -> driver::Summary {
+    let text = edit(std::fs::read_to_string(path).expect("scene"));
+    let mut scene = preview
+        .parse_scene(&text, &path.display().to_string())
+        .unwrap_or_else(|e| panic!("{e}"));
+    scene.output.dir = dir.to_path_buf();
+    scene.output.plots = false;
+    let report = preview
+        .run(&scene, &RunOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(report.summary.status, RunStatus::Completed);
+    report.summary
+}
+
+/// Pushed to |v|/L ≈ 0.3 the arm's dropped terms are no longer small: the largest reaches
+/// a sizeable share of its equation's kept terms, far above the spec's bound, and the run
+/// warns, naming the term and its rule with its place in the spec.
+#[test]
+fn large_torque_reports_a_large_pruned_ratio_and_a_warning() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let preview = arm_preview();
+    println!("unevaluated pruned terms: {}", preview.pruned_unevaluated);
+    let summary = preview_run(&preview, &hard("large_torque.toml"), |t| t, tmp.path());
+    let v = &summary.validity;
+    println!(
+        "large_torque: max pruned ratio {:?} at t = {:?}: {:?} (bound {:?}); {} terms, {} of {} samples, {:.3} s of {:.3} s",
+        v.max_pruned_ratio,
+        v.max_pruned_ratio_t,
+        v.max_pruned_ratio_term,
+        v.max_pruned_ratio_bound,
+        v.pruned_terms,
+        v.pruned_samples,
+        v.samples,
+        v.pruned_wall_s,
+        summary.integration_wall_s,
+    );
+    let ratio = v
+        .max_pruned_ratio
+        .expect("the interpreter carries pruned terms");
+    let bound = v.max_pruned_ratio_bound.expect("bound");
+    assert!(ratio > bound, "{ratio} against {bound}");
+    let term = v.max_pruned_ratio_term.as_deref().expect("term");
+    assert!(term.contains("flexible_arm.kane:"), "rule located: {term}");
+    assert!(
+        summary
+            .warnings
+            .iter()
+            .any(|w| w.contains("pruned term") && w.contains("no longer holds")),
+        "{:?}",
+        summary.warnings
+    );
+    assert!(!v.within_bounds);
+}
+
+/// The Ωs = 10 spin-up stays inside the ordering (|v|/L = 0.086): its dropped terms stay
+/// small against the kept ones and no pruned-term warning is raised.
+#[test]
+fn spinup_reports_a_small_pruned_ratio() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/spinup.toml");
+    let summary = preview_run(&arm_preview(), &path, |t| t, tmp.path());
+    let v = &summary.validity;
+    println!(
+        "spinup: max pruned ratio {:?} at t = {:?}: {:?} (bound {:?}); {} terms, {} of {} samples, {:.3} s of {:.3} s; warnings {:?}",
+        v.max_pruned_ratio,
+        v.max_pruned_ratio_t,
+        v.max_pruned_ratio_term,
+        v.max_pruned_ratio_bound,
+        v.pruned_terms,
+        v.pruned_samples,
+        v.samples,
+        v.pruned_wall_s,
+        summary.integration_wall_s,
+        summary.warnings,
+    );
+    let ratio = v.max_pruned_ratio.expect("pruned ratio");
+    assert!(ratio < v.max_pruned_ratio_bound.expect("bound"), "{ratio}");
+    assert!(
+        !summary.warnings.iter().any(|w| w.contains("pruned term")),
+        "{:?}",
+        summary.warnings
+    );
+}
+
+/// A double pendulum whose elbow angle θ₂ is small (order 1), pruned two orders below
+/// each equation's leading term. Rates are of order −1 (the spec language's default), so
+/// the upper angle's equation leads with its inertia, ε⁻²: the θ₂² part of the mass term
+/// 2 m₂l₁l₂ cos θ₂ θ̈₁ (cos θ₂ = 1 − θ₂²/2), −m₂l₁l₂ θ₂² θ̈₁, is dropped, and so is gravity
+/// (order 0, two below). By hand at θ = (0.3, 0.1), at rest, θ̈ = (1, 0), all parameters 1
+/// and g = 9.81, the only kept term that does not vanish is the inertia
+/// ((m₁ + m₂)l₁² + m₂l₂² + 2m₂l₁l₂) θ̈₁ = 5 (the θ̈₂ term and every rate term are zero), so
+/// the θ₂² θ̈₁ term's ratio is 0.1²/5 and the upper mass's weight, m₁ g l₁ sin θ₁, has
+/// 9.81 sin 0.3 / 5 = 0.58: far beyond the ordering, as a pendulum swinging this slowly is.
+#[test]
+fn pruned_ratio_matches_a_hand_evaluation_on_a_small_angle_pendulum() {
+    let spec = "model small_elbow
+epsilon = 0.1
+parameter m1 = 1.0 order 0 \"upper mass\"
+parameter m2 = 1.0 order 0 \"lower mass\"
+parameter l1 = 1.0 order 0 \"upper rod\"
+parameter l2 = 1.0 order 0 \"lower rod\"
+parameter g = 9.81 order 0 \"gravity\"
+coordinate theta1 order 0 \"upper angle\"
+coordinate theta2 order 1 \"elbow angle, small\"
+frame N inertial
+frame A = N rotate theta1 about 3
+frame B = A rotate theta2 about 3
+body bob1 rigid {
+  frame A
+  mass m1
+  inertia (0, 0, 0) in A
+  position l1*A1
+}
+body bob2 rigid {
+  frame B
+  mass m2
+  inertia (0, 0, 0) in B
+  position l1*A1 + l2*B1
+}
+gravity g*N1
+prune all drop 2
+";
+    let preview = model_preview::preview::PreviewSpec::from_source(spec, "small_elbow.kane")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let scene = preview
+        .parse_scene("model = \"small_elbow\"\nduration = 1.0\n", "elbow.toml")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let model = preview
+        .model(&scene, Basis::Eigenfunctions)
+        .unwrap_or_else(|e| panic!("{e}"));
+    use model_runtime::model::Model;
+    let terms = model.pruned_terms();
+    for t in terms {
+        println!(
+            "{} | {} | {} | bound {}",
+            t.equation, t.term, t.rule, t.bound
+        );
+    }
+    let k = terms
+        .iter()
+        .position(|t| {
+            t.equation == "theta1" && t.term.contains("ddot(theta1)") && t.term.contains("theta2^2")
+        })
+        .expect("the θ₂² θ̈₁ term of the theta1 equation");
+    assert!(
+        terms[k].rule.contains("small_elbow.kane:"),
+        "{}",
+        terms[k].rule
+    );
+    assert!((terms[k].bound - 0.01).abs() < 1e-15, "epsilon^2");
+    let (q, u, accel) = ([0.3, 0.1], [0.0, 0.0], [1.0, 0.0]);
+    let at = model_runtime::model::Point {
+        t: 0.0,
+        q: &q,
+        u: &u,
+        inputs: &[],
+        frac: &[0.0, 0.0],
+        effects: model.description().all_effects(),
+    };
+    let mut ratios = vec![0.0; terms.len()];
+    model
+        .pruned_ratios(&at, &accel, &mut ratios)
+        .expect("ratios");
+    let weight = terms
+        .iter()
+        .position(|t| t.equation == "theta1" && t.term == "-m1*l1*g*sin(theta1)")
+        .expect("the upper weight, dropped");
+    for (k, hand) in [(k, 0.01 / 5.0), (weight, 9.81 * 0.3_f64.sin() / 5.0)] {
+        println!(
+            "{}: ratio {:.6e}, by hand {hand:.6e}",
+            terms[k].term, ratios[k]
+        );
+        assert!(
+            (ratios[k] - hand).abs() <= 1e-12 * hand,
+            "{} vs {hand}",
+            ratios[k]
+        );
+    }
+}

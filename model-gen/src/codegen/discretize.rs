@@ -668,8 +668,40 @@ pub fn discretize(dv: &Derivation) -> Result<ModalModel, Diagnostic> {
 /// fourth derivatives, plus the boundary conditions' tip terms): only to check that the
 /// two forms agree.
 pub fn discretize_with(dv: &Derivation, weak_form: bool) -> Result<ModalModel, Diagnostic> {
-    let model = &dv.model;
     let mut audit = Audit::default();
+    let mut mm = project(dv, weak_form, &mut audit, &mut |eq, audit| {
+        Some(substitute(
+            dv, &eq.total, &eq.coord, eq.leading, eq.drop, audit,
+        ))
+    })?;
+    mm.audit = audit;
+    symmetrize_mass(&dv.model, &mut mm)?;
+    Ok(mm)
+}
+
+/// The Galerkin projection of `term` alone, as a term of the equation of `coord` (every
+/// other equation empty, nothing pruned again, the mass not symmetrized): the generalized
+/// force a dropped term would have added, for the validity monitor.
+pub fn discretize_part(
+    dv: &Derivation,
+    coord: &Atom,
+    term: &Expr,
+) -> Result<ModalModel, Diagnostic> {
+    let mut audit = Audit::default();
+    project(dv, true, &mut audit, &mut |eq, audit| {
+        (&eq.coord == coord).then(|| substitute(dv, term, &eq.coord, eq.leading, None, audit))
+    })
+}
+
+/// The ODE and modal equations of what `pick` gives for each pruned equation (None: that
+/// equation adds nothing).
+fn project(
+    dv: &Derivation,
+    weak_form: bool,
+    audit: &mut Audit,
+    pick: &mut dyn FnMut(&crate::pipeline::PrunedEquation, &mut Audit) -> Option<Expr>,
+) -> Result<ModalModel, Diagnostic> {
+    let model = &dv.model;
     let fields: Vec<Sym> = model
         .fields()
         .into_iter()
@@ -685,7 +717,7 @@ pub fn discretize_with(dv: &Derivation, weak_form: bool) -> Result<ModalModel, D
     for c in &coordinates {
         let a = Atom::Coord { sym: *c, dt: 0 };
         let Some(eq) = dv.equation(&a) else { continue };
-        let e = substitute(dv, &eq.total, &a, eq.leading, eq.drop, &mut audit);
+        let e = pick(eq, audit).unwrap_or_default();
         let mut terms = BTreeMap::new();
         for (m, coef) in &e.terms {
             let b = convert(model, m, None)
@@ -742,7 +774,9 @@ pub fn discretize_with(dv: &Derivation, weak_form: bool) -> Result<ModalModel, D
                 continue;
             };
             debug_assert!(matches!(eq.kind, EqKind::Field | EqKind::Boundary));
-            let e = substitute(dv, &eq.total, &eq.coord, eq.leading, eq.drop, &mut audit);
+            let Some(e) = pick(eq, audit) else {
+                continue;
+            };
             for (m, coef) in &e.terms {
                 let b = convert(model, m, Some(test))
                     .and_then(|b| with_modes(model, &fields, b))
@@ -768,14 +802,12 @@ pub fn discretize_with(dv: &Derivation, weak_form: bool) -> Result<ModalModel, D
             terms,
         });
     }
-    let mut mm = ModalModel {
+    Ok(ModalModel {
         equations,
         fields,
         coordinates,
-        audit,
-    };
-    symmetrize_mass(model, &mut mm)?;
-    Ok(mm)
+        audit: Audit::default(),
+    })
 }
 
 /// The same mass-matrix term seen from the other equation: M_rc -> M_cr.

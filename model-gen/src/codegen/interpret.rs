@@ -199,3 +199,48 @@ pub fn mass_form_values(lay: &Layout, p: &[f64]) -> Vec<[f64; 3]> {
         .map(|f| [value(&f.density), value(&f.tip_mass), value(&f.tip_inertia)])
         .collect()
 }
+
+/// Per row, the equation's value and the sum of its terms' magnitudes at `at` with the
+/// accelerations `accel` (every term, the inertia ones times their acceleration): the
+/// validity monitor's measure of a pruned term (the value of its part) against the kept
+/// ones (the magnitudes of the whole layout, so that cancelling terms do not hide their
+/// size). A field row is one modal equation; a term's share of it is summed over its
+/// other slots before its magnitude is taken.
+pub fn interpret_terms(
+    lay: &Layout,
+    p: &[f64],
+    tb: &[Vec<f64>],
+    model: &Model,
+    at: &State,
+    accel: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
+    let mut value = vec![0.0; lay.dim];
+    let mut magnitude = vec![0.0; lay.dim];
+    let mut share = vec![0.0; lay.dim];
+    for t in lay.terms.iter().filter(|t| at.on & t.mask == t.mask) {
+        let k = eval_coef(lay, &t.coef, p);
+        share.iter_mut().for_each(|s| *s = 0.0);
+        for_each_slots(lay, t, &mut |idx| {
+            let a = match t.accel {
+                Some(Column::Coord(o)) => accel[o],
+                Some(Column::Mode { field, slot }) => {
+                    accel[lay.fields[field].1 + idx[slot as usize]]
+                }
+                None => 1.0,
+            };
+            let v = k * tb[t.table][flat(lay, t, idx)] * eval_time(lay, &t.time, model, idx, at);
+            let row = lay.row_offset(t.row)
+                + if matches!(t.row, Row::Field(_)) {
+                    idx[0]
+                } else {
+                    0
+                };
+            share[row] += v * a;
+        });
+        for ((s, v), m) in share.iter().zip(&mut value).zip(&mut magnitude) {
+            *v += s;
+            *m += s.abs();
+        }
+    }
+    (value, magnitude)
+}

@@ -7,6 +7,7 @@ pub mod emit;
 pub mod interpret;
 pub mod layout;
 pub mod ops;
+pub mod pruned;
 pub mod registry;
 pub mod tip;
 mod validity;

@@ -344,7 +344,7 @@ fn visit(m: &Monomial, mult: i32, f: &mut dyn FnMut(&Atom, i32)) {
 }
 
 /// The spec rule behind an audit record: a `neglect` by its reason, a `prune` by target.
-fn rule_span(model: &Model, coord: &Atom, stage: &str, rule: &str) -> Option<Span> {
+pub(crate) fn rule_span(model: &Model, coord: &Atom, stage: &str, rule: &str) -> Option<Span> {
     if let Some(reason) = rule.strip_prefix("neglect: ") {
         return model
             .neglects

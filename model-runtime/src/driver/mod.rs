@@ -445,7 +445,7 @@ pub fn run_model(
     drop(sys);
 
     let energy_error = relative(rec.max_residual, EnergyMeasure::of(&rec).denominator);
-    let verdict = rec.validity.verdict(energy_error, plan.method);
+    let verdict = rec.validity.verdict(model, energy_error, plan.method);
     let blown_up_at = verdict
         .failure
         .as_ref()

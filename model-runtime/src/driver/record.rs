@@ -170,6 +170,20 @@ impl<'a> Recorder<'a> {
         c.forces(t)?;
         c.mass()?;
         c.solve_free()?;
+        self.validity
+            .sample_pruned(
+                c.model,
+                &crate::model::Point {
+                    t,
+                    q: &c.q,
+                    u: &c.u,
+                    inputs: &c.inputs,
+                    frac: &c.frac,
+                    effects: plan.effects,
+                },
+                &c.a,
+            )
+            .map_err(super::core::model_error)?;
         let ke = c.kinetic_energy();
         let pe = c.model.potential_energy(&c.q, plan.effects)?;
         let e = ke + pe;

@@ -10,6 +10,11 @@
 //!   blow-up or a load far outside the model.
 //! * The energy balance's remainder (computed by the recorder) against
 //!   `max_energy_balance_error` (warning) and `blowup_energy_balance_error` (failed).
+//! * The pruned terms, where the model can evaluate them ([`Model::pruned_ratios`]: the
+//!   interpreted model can, generated models carry none), each as a ratio to its
+//!   equation's kept terms, against the spec's bound per term or `[validity]
+//!   max_pruned_ratio`. They cost a few interpreted force evaluations each, so they are
+//!   sampled: a sample is skipped while their time is above [`PRUNED_BUDGET`] of the run's.
 //!
 //! It runs once per output sample, not per step: a few stations times the mode count of
 //! multiply-adds, its own wall time measured and reported (`monitor_wall_s`).
@@ -30,6 +35,18 @@ use super::DriverError;
 /// most 8 modes has at most 8 interior extrema, so 32 stations see each of them to a few
 /// per cent of its value (and the tip, where the first modes peak, exactly).
 const STATIONS: usize = 32;
+
+/// Share of the run's wall time the pruned-term evaluation may take (the issue's bound is
+/// 5 %; the skipped samples are counted in `pruned_samples`).
+pub const PRUNED_BUDGET: f64 = 0.02;
+
+/// The largest ratio of one pruned term so far, and its first crossing of the bound.
+#[derive(Debug, Clone, Copy, Default)]
+struct PrunedAt {
+    max: f64,
+    t: f64,
+    first_beyond: Option<(f64, f64)>,
+}
 
 /// One field's shape functions at the stations.
 struct Probe {
@@ -60,6 +77,12 @@ pub(crate) struct ValidityMonitor {
     blown_up: Option<(usize, At)>,
     samples: u64,
     wall: Duration,
+    /// Per pruned term of the model, in its order.
+    pruned: Vec<PrunedAt>,
+    ratios: Vec<f64>,
+    pruned_samples: u64,
+    pruned_wall: Duration,
+    started: Instant,
 }
 
 /// The summary's `validity` object.
@@ -84,6 +107,22 @@ pub struct ValiditySummary {
     /// Stations per field and samples monitored.
     pub stations: usize,
     pub samples: u64,
+    /// The largest ratio of a pruned term's generalized force to the sum of its equation's
+    /// kept terms' magnitudes, when and which (`term` in equation `q` (rule, file:line:col));
+    /// null when the model carries no pruned terms (generated models: run the spec with
+    /// `--features preview`'s `--spec` to see them).
+    pub max_pruned_ratio: Option<f64>,
+    pub max_pruned_ratio_t: Option<f64>,
+    pub max_pruned_ratio_term: Option<String>,
+    /// That term's bound (the spec's epsilon², or the scene's).
+    pub max_pruned_ratio_bound: Option<f64>,
+    /// `spec` or `scene`.
+    pub pruned_bound_source: &'static str,
+    /// Pruned terms watched, the samples they were evaluated at (the others skipped to keep
+    /// within the time budget) and the time they took, s.
+    pub pruned_terms: usize,
+    pub pruned_samples: u64,
+    pub pruned_wall_s: f64,
     /// Wall time spent in the monitor, s (compare with `integration_wall_s`).
     pub monitor_wall_s: f64,
     /// Whether every check held.
@@ -159,7 +198,49 @@ impl ValidityMonitor {
             blown_up: None,
             samples: 0,
             wall: Duration::ZERO,
+            pruned: vec![PrunedAt::default(); model.pruned_terms().len()],
+            ratios: vec![0.0; model.pruned_terms().len()],
+            pruned_samples: 0,
+            pruned_wall: Duration::ZERO,
+            started: Instant::now(),
         })
+    }
+
+    /// The pruned terms at one sample, the state complete (`accel`: every coordinate's
+    /// acceleration), unless the budget is spent. The first sample is always evaluated.
+    pub fn sample_pruned(
+        &mut self,
+        model: &dyn Model,
+        at: &crate::model::Point,
+        accel: &[f64],
+    ) -> Result<(), crate::model::ModelError> {
+        if self.pruned.is_empty()
+            || (self.pruned_samples > 0
+                && self.pruned_wall.as_secs_f64()
+                    > PRUNED_BUDGET * self.started.elapsed().as_secs_f64())
+        {
+            return Ok(());
+        }
+        let start = Instant::now();
+        model.pruned_ratios(at, accel, &mut self.ratios)?;
+        let terms = model.pruned_terms();
+        for ((p, &r), term) in self.pruned.iter_mut().zip(&self.ratios).zip(terms) {
+            // A non-finite ratio counts as infinite: the kept terms vanished, or the run blew up.
+            let r = if r.is_finite() { r } else { f64::INFINITY };
+            if r > p.max {
+                p.max = r;
+                p.t = at.t;
+            }
+            let bound = self.settings.max_pruned_ratio.unwrap_or(term.bound);
+            if r > bound && p.first_beyond.is_none() {
+                p.first_beyond = Some((at.t, r));
+            }
+        }
+        self.pruned_samples += 1;
+        let spent = start.elapsed();
+        self.pruned_wall += spent;
+        self.wall += spent;
+        Ok(())
     }
 
     /// One sample at time t with the full coordinate vector q.
@@ -211,7 +292,7 @@ impl ValidityMonitor {
 
     /// The summary object, the warnings and whether the run failed, given the run's
     /// relative energy-balance error.
-    pub fn verdict(&self, energy_balance_error: f64, method: Method) -> Verdict {
+    pub fn verdict(&self, model: &dyn Model, energy_balance_error: f64, method: Method) -> Verdict {
         let mut warnings = Vec::new();
         let mut failure = None;
         let mut ratios = BTreeMap::new();
@@ -260,6 +341,49 @@ impl ValidityMonitor {
                 ),
             ));
         }
+        let terms = model.pruned_terms();
+        let bound_of = |k: usize| self.settings.max_pruned_ratio.unwrap_or(terms[k].bound);
+        let pruned_source = if self.settings.max_pruned_ratio.is_some() {
+            "scene"
+        } else {
+            "spec"
+        };
+        let named = |k: usize| {
+            let p = &terms[k];
+            format!("`{}` in equation {} ({})", p.term, p.equation, p.rule)
+        };
+        let top = (0..self.pruned.len())
+            .filter(|k| self.pruned_samples > 0 && *k < terms.len())
+            .max_by(|a, b| self.pruned[*a].max.total_cmp(&self.pruned[*b].max));
+        // One warning for the term furthest past its bound, with how many others crossed.
+        let beyond: Vec<usize> = (0..self.pruned.len().min(terms.len()))
+            .filter(|k| self.pruned[*k].first_beyond.is_some())
+            .collect();
+        if let Some(&k) = beyond.iter().max_by(|a, b| {
+            (self.pruned[**a].max / bound_of(**a))
+                .total_cmp(&(self.pruned[**b].max / bound_of(**b)))
+        }) {
+            let p = &self.pruned[k];
+            let (t0, _) = p.first_beyond.unwrap_or_default();
+            warnings.push(format!(
+                "validity: the pruned term {name} reached {r:.3e} of its equation's kept terms \
+                 at t = {t:.4} s, above the bound {b:.1e} ({pruned_source}), first at t = \
+                 {t0:.4} s{others}: the ordering that dropped it no longer holds, so the \
+                 pruned model is not the model it claims to be here",
+                name = named(k),
+                r = p.max,
+                t = p.t,
+                b = bound_of(k),
+                others = if beyond.len() > 1 {
+                    format!(
+                        " ({} more pruned terms crossed their bounds)",
+                        beyond.len() - 1
+                    )
+                } else {
+                    String::new()
+                },
+            ));
+        }
         let energy_ok = energy_balance_error <= self.settings.max_energy_balance_error;
         if !energy_ok {
             warnings.push(format!(
@@ -296,8 +420,10 @@ impl ValidityMonitor {
                 ),
             ));
         }
-        let within_bounds =
-            energy_ok && failure.is_none() && self.first_beyond.iter().all(Option::is_none);
+        let within_bounds = energy_ok
+            && failure.is_none()
+            && beyond.is_empty()
+            && self.first_beyond.iter().all(Option::is_none);
         Verdict {
             summary: ValiditySummary {
                 max_deflection_ratio: overall.map(|(_, a)| a.ratio),
@@ -309,6 +435,14 @@ impl ValidityMonitor {
                 deflection_ratios: ratios,
                 energy_balance_error,
                 max_energy_balance_error: self.settings.max_energy_balance_error,
+                max_pruned_ratio: top.map(|k| self.pruned[k].max),
+                max_pruned_ratio_t: top.map(|k| self.pruned[k].t),
+                max_pruned_ratio_term: top.map(named),
+                max_pruned_ratio_bound: top.map(bound_of),
+                pruned_bound_source: pruned_source,
+                pruned_terms: terms.len(),
+                pruned_samples: self.pruned_samples,
+                pruned_wall_s: self.pruned_wall.as_secs_f64(),
                 stations: STATIONS,
                 samples: self.samples,
                 monitor_wall_s: self.wall.as_secs_f64(),

@@ -46,7 +46,7 @@ const PROFILE_KINDS: &[&str] = &[
     "table",
     "sine",
 ];
-const MOTION_KINDS: &[&str] = &["fixed", "rate", "spinup", "table"];
+const MOTION_KINDS: &[&str] = &["fixed", "rate", "spinup", "rate-ramp", "table"];
 const SOLVER_METHODS: &[&str] = &["rk4", "dopri5", "esdirk", "generalized-alpha"];
 const SOLVER_KEYS: &[&str] = &["method", "rtol", "atol", "dt", "rho_inf", "max_step"];
 const DAMPING_METHODS: &[&str] = &["soe", "full-memory"];
@@ -538,8 +538,18 @@ pub fn load_scene(path: &Path, models: &[ModelInfo]) -> Result<Scene, SceneError
 /// Parsed but not yet combined with the initial conditions.
 enum MotionSpec {
     Fixed,
-    Rate { omega: f64 },
-    Spinup { omega: f64, ts: f64 },
+    Rate {
+        omega: f64,
+    },
+    Spinup {
+        omega: f64,
+        ts: f64,
+    },
+    RateRamp {
+        omega: f64,
+        ts: f64,
+        stop_at_corner: bool,
+    },
     Table(CubicSpline),
 }
 
@@ -549,6 +559,7 @@ impl MotionSpec {
             MotionSpec::Fixed => "fixed",
             MotionSpec::Rate { .. } => "rate",
             MotionSpec::Spinup { .. } => "spinup",
+            MotionSpec::RateRamp { .. } => "rate-ramp",
             MotionSpec::Table(_) => "table",
         }
     }
@@ -631,6 +642,16 @@ fn resolve(cx: &mut Cx, root: &Section, file: &str, models: &[ModelInfo]) -> Opt
                     position0,
                     omega,
                     ts,
+                },
+                MotionSpec::RateRamp {
+                    omega,
+                    ts,
+                    stop_at_corner,
+                } => Motion::RateRamp {
+                    position0,
+                    omega,
+                    ts,
+                    stop_at_corner,
                 },
                 MotionSpec::Table(s) => Motion::Table(s),
             };
@@ -935,6 +956,20 @@ fn motion_spec(cx: &mut Cx, key: &str, key_span: Range<usize>, v: &Val) -> Optio
             MotionSpec::Spinup {
                 omega: omega?,
                 ts: ts?,
+            }
+        }
+        "rate-ramp" => {
+            cx.check_keys(&sec, &["kind", "omega", "ts", "stop_at_corner"]);
+            let omega = cx.required(&sec, "omega", Rule::Any, "the final rate, rad/s");
+            let ts = cx.required(&sec, "ts", Rule::Positive, "the ramp time Ts, s");
+            let stop_at_corner = match sec.value("stop_at_corner") {
+                Some(b) => cx.boolean(&sec.key_name("stop_at_corner"), b)?,
+                None => true,
+            };
+            MotionSpec::RateRamp {
+                omega: omega?,
+                ts: ts?,
+                stop_at_corner,
             }
         }
         _ => {
@@ -1582,6 +1617,7 @@ fn resolve_damping(cx: &mut Cx, root: &Section) -> Option<Damping> {
 
 const VALIDITY_KEYS: &[&str] = &[
     "max_deflection_ratio",
+    "max_pruned_ratio",
     "max_energy_balance_error",
     "blowup_deflection_ratio",
     "blowup_energy_balance_error",
@@ -1596,6 +1632,10 @@ fn resolve_validity(cx: &mut Cx, root: &Section) -> Option<ValiditySettings> {
     cx.check_keys(&sec, VALIDITY_KEYS);
     let ratio = match sec.value("max_deflection_ratio") {
         Some(v) => Some(cx.number("validity.max_deflection_ratio", v, Rule::Positive)?),
+        None => None,
+    };
+    let pruned = match sec.value("max_pruned_ratio") {
+        Some(v) => Some(cx.number("validity.max_pruned_ratio", v, Rule::Positive)?),
         None => None,
     };
     let energy = cx.optional(
@@ -1618,6 +1658,7 @@ fn resolve_validity(cx: &mut Cx, root: &Section) -> Option<ValiditySettings> {
     );
     Some(ValiditySettings {
         max_deflection_ratio: ratio,
+        max_pruned_ratio: pruned,
         max_energy_balance_error: energy?,
         blowup_deflection_ratio: blowup?,
         blowup_energy_balance_error: blowup_energy?,

@@ -157,6 +157,17 @@ pub enum Motion {
     /// θ = (Ω/Ts)(t²/2 + (Ts/2π)²(cos(2πt/Ts) − 1)) for t < Ts, Ω(t − Ts/2) after.
     /// Acceleration starts and ends at zero, so θ is C³ at Ts; held before t = 0.
     Spinup { position0: f64, omega: f64, ts: f64 },
+    /// A rate ramp with a corner, offset by `position0`: θ̈ = Ω/Ts for 0 ≤ t < Ts, 0
+    /// after (θ = Ω t²/(2 Ts), then Ω(t − Ts/2)). The acceleration jumps at t = Ts, so θ
+    /// is only C¹ there: the hard case of a prescribed motion whose drive force jumps.
+    /// `stop_at_corner = false` hides the corner from the integrators, which then step
+    /// across it (for convergence studies: what stepping over a jump costs).
+    RateRamp {
+        position0: f64,
+        omega: f64,
+        ts: f64,
+        stop_at_corner: bool,
+    },
     /// Cubic spline through the points.
     Table(CubicSpline),
 }
@@ -179,6 +190,12 @@ impl Motion {
                 omega,
                 ts,
             } => spinup(position0, omega, ts, t),
+            Motion::RateRamp {
+                position0,
+                omega,
+                ts,
+                ..
+            } => rate_ramp(position0, omega, ts, t),
             Motion::Table(ref spline) => spline.state(t),
         }
     }
@@ -188,6 +205,15 @@ impl Motion {
             Motion::Fixed { .. } | Motion::Rate { .. } => vec![],
             // t = 0 is where the held branch meets the smooth start: jerk jumps there.
             Motion::Spinup { ts, .. } => vec![0.0, ts],
+            Motion::RateRamp {
+                ts, stop_at_corner, ..
+            } => {
+                if stop_at_corner {
+                    vec![0.0, ts]
+                } else {
+                    vec![]
+                }
+            }
             Motion::Table(ref spline) => spline.knots.clone(),
         }
     }
@@ -216,6 +242,24 @@ fn spinup(position0: f64, omega: f64, ts: f64, t: f64) -> MotionState {
         position: position0 + r * (t * t / 2.0 - 2.0 * ((k * t / 2.0).sin() / k).powi(2)),
         velocity: r * (t - s / k),
         acceleration: r * (1.0 - c),
+    }
+}
+
+fn rate_ramp(position0: f64, omega: f64, ts: f64, t: f64) -> MotionState {
+    // Right-continuous at both corners, as the input profiles are: a step starting at a
+    // breakpoint evaluates the branch it integrates.
+    let (position, velocity, acceleration) = if t < 0.0 {
+        (0.0, 0.0, 0.0)
+    } else if t < ts {
+        let a = omega / ts;
+        (a * t * t / 2.0, a * t, a)
+    } else {
+        (omega * (t - ts / 2.0), omega, 0.0)
+    };
+    MotionState {
+        position: position0 + position,
+        velocity,
+        acceleration,
     }
 }
 
@@ -415,6 +459,37 @@ mod tests {
         };
         let times: Vec<f64> = (1..60).map(|i| i as f64 * 0.51).collect();
         check_derivatives(&m, &times, 4.0);
+    }
+
+    /// Away from the corner the derivatives agree with finite differences; at Ts the
+    /// position and rate are continuous (θ = ΩTs/2, θ̇ = Ω from both sides) and the
+    /// acceleration jumps from Ω/Ts to 0; the corner is a breakpoint unless hidden.
+    #[test]
+    fn rate_ramp_is_c1_with_its_acceleration_jump_at_ts() {
+        let (omega, ts) = (4.0, 0.99);
+        let m = Motion::RateRamp {
+            position0: 0.2,
+            omega,
+            ts,
+            stop_at_corner: true,
+        };
+        let times: Vec<f64> = [0.1, 0.37, 0.8, 1.2, 1.9].to_vec();
+        check_derivatives(&m, &times, 4.0);
+        let (before, after) = (m.state(ts - 1e-12), m.state(ts));
+        assert!((before.position - (0.2 + omega * ts / 2.0)).abs() < 1e-11);
+        assert!((after.position - (0.2 + omega * ts / 2.0)).abs() < 1e-15);
+        assert!((before.velocity - omega).abs() < 1e-11 && after.velocity == omega);
+        assert_eq!(before.acceleration, omega / ts);
+        assert_eq!(after.acceleration, 0.0);
+        assert_eq!(m.breakpoints(), vec![0.0, ts]);
+        let hidden = Motion::RateRamp {
+            position0: 0.2,
+            omega,
+            ts,
+            stop_at_corner: false,
+        };
+        assert!(hidden.breakpoints().is_empty());
+        assert_eq!(hidden.state(0.5), m.state(0.5));
     }
 
     #[test]

@@ -197,6 +197,9 @@ pub struct StudySettings {
 pub struct ValiditySettings {
     /// Bound on max |field| / length for every field; `None`: the spec's ordering bound.
     pub max_deflection_ratio: Option<f64>,
+    /// Bound on every pruned term's ratio to its equation's kept terms; `None`: the
+    /// spec's (epsilon²).
+    pub max_pruned_ratio: Option<f64>,
     /// Warn above this relative energy-balance error.
     pub max_energy_balance_error: f64,
     /// Stop the run as failed once max |field| / length exceeds this.
@@ -209,6 +212,7 @@ impl Default for ValiditySettings {
     fn default() -> Self {
         ValiditySettings {
             max_deflection_ratio: None,
+            max_pruned_ratio: None,
             max_energy_balance_error: DEFAULT_MAX_ENERGY_BALANCE_ERROR,
             blowup_deflection_ratio: DEFAULT_BLOWUP_DEFLECTION_RATIO,
             blowup_energy_balance_error: DEFAULT_BLOWUP_ENERGY_BALANCE_ERROR,

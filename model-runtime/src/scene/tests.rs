@@ -679,3 +679,65 @@ fn the_documented_example_parses() {
     );
     assert_eq!(s.output.dir, PathBuf::from("runs/spinup"));
 }
+
+/// `rate-ramp` parses with its corner announced by default, `stop_at_corner = false`
+/// hides it, and a wrong value is located at its key with what is valid.
+#[test]
+fn rate_ramp_motion_parses_and_its_errors_are_located() {
+    let base = "model = \"flexible_arm\"\nmodes = { v = 4, w = 4 }\nduration = 2.0\n[prescribed]\n";
+    let s = parse(&format!(
+        "{base}theta = {{ kind = \"rate-ramp\", omega = 0.5, ts = 0.99 }}\n"
+    ))
+    .unwrap();
+    assert_eq!(
+        s.prescribed_motion("theta"),
+        Some(&Motion::RateRamp {
+            position0: 0.0,
+            omega: 0.5,
+            ts: 0.99,
+            stop_at_corner: true
+        })
+    );
+    assert_eq!(s.breakpoints(), vec![0.99]);
+    let s = parse(&format!(
+        "{base}theta = {{ kind = \"rate-ramp\", omega = 0.5, ts = 0.99, stop_at_corner = false }}\n"
+    ))
+    .unwrap();
+    assert!(s.breakpoints().is_empty());
+    let e = error_on(
+        &format!("{base}theta = {{ kind = \"rate-ramp\", omega = 0.5, ts = -1.0 }}\n"),
+        5,
+        "-1.0",
+    );
+    assert_words(&e, &["ts"]);
+    let e = error_on(
+        &format!(
+            "{base}theta = {{ kind = \"rate-ramp\", omega = 0.5, ts = 1.0, stop_at_corner = 1 }}\n"
+        ),
+        5,
+        "1 }",
+    );
+    assert_words(&e, &["stop_at_corner"]);
+    let e = error_on(
+        &format!("{base}theta = {{ kind = \"rate-ramp\", omega = 0.5 }}\n"),
+        5,
+        "{",
+    );
+    assert_words(&e, &["ts"]);
+}
+
+#[test]
+fn validity_max_pruned_ratio_is_read_and_must_be_positive() {
+    let base = "model = \"flexible_arm\"\nmodes = { v = 4, w = 4 }\nduration = 2.0\n[validity]\n";
+    let s = parse(&format!("{base}max_pruned_ratio = 0.05\n")).unwrap();
+    assert_eq!(s.validity.max_pruned_ratio, Some(0.05));
+    assert_eq!(
+        parse(&format!("{base}max_deflection_ratio = 0.2\n"))
+            .unwrap()
+            .validity
+            .max_pruned_ratio,
+        None
+    );
+    let e = error_on(&format!("{base}max_pruned_ratio = 0.0\n"), 5, "0.0");
+    assert_words(&e, &["max_pruned_ratio"]);
+}

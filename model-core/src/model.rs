@@ -391,6 +391,15 @@ pub trait Model: Send + Sync {
     fn tip_value(&self, _field: usize, _q: &[f64]) -> f64 {
         0.0
     }
+
+    /// Per field (state order), the tip body its admissible functions were built for
+    /// (`Basis::build_for`), so that code evaluating the fields' shapes (the validity
+    /// monitor) rebuilds the model's own basis; empty: every field bare. From the
+    /// parameters with every effect on: an effect switch changes the equations, never
+    /// the basis.
+    fn field_payloads(&self) -> Vec<TipPayload> {
+        Vec::new()
+    }
 }
 
 /// Kinetic energy u^T M u / 2 (M from [`Model::mass`]); `m` is a `dim x dim` scratch.

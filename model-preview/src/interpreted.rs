@@ -9,7 +9,7 @@ use model_gen::codegen::discretize::{Shape as GenShape, TableFactor, TimeFactor}
 use model_gen::codegen::interpret::{interpret_forces, interpret_mass};
 use model_gen::codegen::layout::{layout, Layout, Variant};
 use model_runtime::modal::{compute_tables, Factor, Shape, TableSpec};
-use model_runtime::model::{Basis, Model, ModelDescription, ModelError};
+use model_runtime::model::{Basis, Model, ModelDescription, ModelError, TipPayload};
 use model_runtime::modes::AdmissibleFunctions;
 
 pub struct InterpretedModel {
@@ -22,6 +22,7 @@ pub struct InterpretedModel {
     trigonometric_statics: bool,
     tables: Vec<Vec<f64>>,
     params: Vec<f64>,
+    payloads: Vec<TipPayload>,
     desc: ModelDescription,
 }
 
@@ -55,22 +56,32 @@ pub fn table_spec(t: &model_gen::codegen::layout::TableSpec) -> TableSpec {
     }
 }
 
-/// Every modal table of a layout, on `basis` with beam length `length`: what a generated
-/// model computes in its constructor.
-pub fn modal_tables(lay: &Layout, length: f64, basis: Basis) -> Vec<Vec<f64>> {
-    try_modal_tables(lay, length, basis).unwrap_or_else(|e| panic!("modal tables: {e}"))
+/// Every modal table of a layout at parameters `p`, on `basis` with beam length
+/// `length`: what a generated model computes in its constructor.
+pub fn modal_tables(lay: &Layout, p: &[f64], length: f64, basis: Basis) -> Vec<Vec<f64>> {
+    try_modal_tables(lay, p, length, basis).unwrap_or_else(|e| panic!("modal tables: {e}"))
+}
+
+/// Per field, the tip body its basis carries, as the generated `tip_payloads` reads it.
+pub fn field_payloads(lay: &Layout, p: &[f64], length: f64) -> Vec<TipPayload> {
+    model_gen::codegen::interpret::mass_form_values(lay, p)
+        .into_iter()
+        .map(|[rho, m, j]| TipPayload::from_mass_form(rho, m, j, length))
+        .collect()
 }
 
 /// [`modal_tables`], with the basis or quadrature failure as an error.
 pub fn try_modal_tables(
     lay: &Layout,
+    p: &[f64],
     length: f64,
     basis: Basis,
 ) -> Result<Vec<Vec<f64>>, ModelError> {
     let bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = lay
         .fields
         .iter()
-        .map(|(_, _, n)| basis.build(*n, length))
+        .zip(field_payloads(lay, p, length))
+        .map(|((_, _, n), payload)| basis.build_for(*n, length, payload))
         .collect::<Result<_, _>>()?;
     let refs: Vec<&dyn AdmissibleFunctions> = bases
         .iter()
@@ -148,7 +159,8 @@ impl InterpretedModel {
         }
         // A model without a domain has no modal tables; the length only scales the bases.
         let length = desc.length_parameter.map_or(1.0, |k| params[k]);
-        let tables = try_modal_tables(&lay, length, basis).map_err(|e| e.to_string())?;
+        let tables = try_modal_tables(&lay, params, length, basis).map_err(|e| e.to_string())?;
+        let payloads = field_payloads(&lay, params, length);
         let is_static = |t: &model_gen::codegen::layout::LaidTerm| {
             t.accel.is_none()
                 && t.time.iter().all(|f| {
@@ -196,6 +208,7 @@ impl InterpretedModel {
             trigonometric_statics,
             tables,
             params: params.to_vec(),
+            payloads,
             desc,
         })
     }
@@ -281,5 +294,9 @@ impl Model for InterpretedModel {
         let (_, off, n) = self.lay.fields[field];
         let tip = &self.tables[self.lay.tip_tables[field]];
         (0..n).map(|j| tip[j] * q[off + j]).sum()
+    }
+
+    fn field_payloads(&self) -> Vec<TipPayload> {
+        self.payloads.clone()
     }
 }

@@ -164,12 +164,15 @@ fn default_scene_runs_and_writes_parseable_files() {
 
 #[test]
 fn failed_run_leaves_valid_csv_and_a_failed_summary() {
-    // RK4 just past its stability limit (ωh = 2.85 > 2.83) for the highest of 8 modes
-    // (7418 rad/s), undamped: that mode grows by 5.6 % a step until the state is
-    // inadmissible. (With the internal damping on, that mode is overdamped, its fast
-    // real eigenvalue is far outside RK4's region and the run fails at once.)
+    // RK4 just past its stability limit for the highest of 8 modes, undamped: the step is
+    // derived from the scene's own linearization (h|λ|max = 2.85 > 2√2 on the imaginary
+    // axis), so it follows the basis. RK4's amplification R(hλ) = Σ_{k≤4} (hλ)^k/k! of that
+    // mode exceeds 1 by ~5 % a step, so it grows from rounding to an inadmissible state
+    // within a few hundred steps, well inside the run. (With the internal damping on,
+    // that mode is overdamped, its fast real eigenvalue is far outside RK4's region and
+    // the run fails at once.)
     let tmp = tempfile::tempdir().unwrap();
-    let text = r#"
+    let template = r#"
 model = "flexible_arm"
 modes = { v = 8, w = 8 }
 duration = 2.0
@@ -180,11 +183,32 @@ d = "fixed"
 T = 0.5
 [solver]
 method = "rk4"
-dt = 3.85e-4
+dt = DT
 [output]
 every = 1e-3
 "#;
-    let scene = scene_text(text, "blowup", tmp.path());
+    let probe = scene_text(&template.replace("DT", "1e-3"), "probe", tmp.path());
+    let (_, lin) = driver::linearize_scene(&probe, Basis::default()).unwrap();
+    let eig = driver::natural_frequencies(&lin)
+        .unwrap()
+        .state_space_eigenvalues;
+    let &(re, im) = eig
+        .iter()
+        .max_by(|a, b| a.0.hypot(a.1).total_cmp(&b.0.hypot(b.1)))
+        .unwrap();
+    let dt = 2.85 / re.hypot(im);
+    // |R(hλ)| by complex Horner: R(z) = 1 + z(1 + z/2(1 + z/3(1 + z/4))).
+    let (zr, zi) = (re * dt, im * dt);
+    let mut r = (1.0, 0.0);
+    for k in [4.0, 3.0, 2.0, 1.0] {
+        let (ar, ai) = (r.0 * zr - r.1 * zi, r.0 * zi + r.1 * zr);
+        r = (1.0 + ar / k, ai / k);
+    }
+    let growth = r.0.hypot(r.1);
+    println!("top eigenvalue {re:.3e} ± {im:.4e}i 1/s, dt = {dt:.4e} s, |R(hλ)| = {growth:.4}");
+    assert!(growth > 1.04, "linear theory: the top mode grows");
+    let text = template.replace("DT", &format!("{dt:e}"));
+    let scene = scene_text(&text, "blowup", tmp.path());
     let err = driver::run_scene(&scene, &RunOptions::default()).expect_err("RK4 blows up");
     let DriverError::RunFailed { message, dir, .. } = err else {
         panic!("not a run failure: {err}");

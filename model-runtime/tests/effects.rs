@@ -71,7 +71,19 @@ fn an_effect_off_equals_its_parameters_zeroed() {
             let k = desc.parameter_index(p).expect("parameter exists");
             zeroed[k] = 0.0;
         }
-        let reduced = FlexibleArm4::new(&zeroed, Basis::Eigenfunctions).expect("zeroed build");
+        // On the full model's basis: the basis is built from the parameters with every
+        // effect on (docs/admissible-functions.md), so an effect switch changes the
+        // equations and never the basis. Zeroed parameters in `new` would also change
+        // the basis where they are the tip body's (payload_inertia: I2C, I3C).
+        let reduced =
+            FlexibleArm4::with_tables_for(&zeroed, full.tables().to_vec(), full.field_payloads())
+                .expect("zeroed build");
+        let rebuilt = FlexibleArm4::new(&zeroed, Basis::Eigenfunctions).expect("zeroed build");
+        assert_eq!(
+            rebuilt.field_payloads() != full.field_payloads(),
+            *effect == "payload_inertia",
+            "{effect}: only the payload's parameters choose the basis"
+        );
         let bit = effect_bit(&full, effect);
         let mut worst: f64 = 0.0;
         for _ in 0..20 {
@@ -155,7 +167,8 @@ fn an_effect_off_equals_its_parameters_zeroed() {
 }
 
 /// Tip trajectories of the default scene (0.3 s; its DOPRI5, or RK4 if `fixed_step`) with
-/// `extra` added at the top level and `parameters` as its `[parameters]` table.
+/// `extra` added at the top level and `parameters` as its `[parameters]` table, the model
+/// built on the basis of the default parameters (as an effect switch leaves it).
 fn default_tips(
     fixed_step: bool,
     extra: &str,
@@ -176,8 +189,27 @@ fn default_tips(
         driver::parse(&text, &format!("{name}.toml")).unwrap_or_else(|e| panic!("{}", e.render()));
     sc.output.dir = dir.join(name);
     sc.output.plots = false;
-    let r =
-        driver::run_scene(&sc, &RunOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let desc = FlexibleArm4::description();
+    let mut values = desc.defaults();
+    for p in &sc.parameters {
+        values[desc.parameter_index(&p.name).expect("parameter")] = p.value;
+    }
+    let defaults = FlexibleArm4::new(&desc.defaults(), Basis::Eigenfunctions).expect("builds");
+    let model = FlexibleArm4::with_tables_for(
+        &values,
+        defaults.tables().to_vec(),
+        defaults.field_payloads(),
+    )
+    .expect("builds");
+    let compiled = model_runtime::registry::find_model("flexible_arm").expect("installed");
+    let r = driver::run_model(
+        &sc,
+        &model,
+        compiled,
+        &RunOptions::default(),
+        std::time::Instant::now(),
+    )
+    .unwrap_or_else(|e| panic!("{name}: {e}"));
     let csv = read_csv(&r.dir.join("timeseries.csv"));
     (csv.col("v_tip"), csv.col("w_tip"))
 }

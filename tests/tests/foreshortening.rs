@@ -191,7 +191,12 @@ fn the_foreshortening_adds_the_hand_derived_hub_inertia() {
     let desc = Arm2::description();
     let val = |n: &str| p[desc.parameter_index(n).unwrap()];
     let (rho, l, mc) = (val("rho"), val("L"), val("mC"));
-    let basis = Basis::Eigenfunctions.build(2, l).unwrap();
+    // The default basis of each field carries its tip body, as the models build it.
+    let payloads = Arm2::tip_payloads(&p).unwrap();
+    let bases: Vec<_> = payloads
+        .iter()
+        .map(|t| Basis::Eigenfunctions.build_for(2, l, *t).unwrap())
+        .collect();
     let n = desc.dim();
     let (off_v, off_w) = (
         desc.coordinate("v").unwrap().offset,
@@ -203,6 +208,7 @@ fn the_foreshortening_adds_the_hand_derived_hub_inertia() {
         .map(|k| 0.013 * ((k * 7 + 3) % 5) as f64 - 0.02)
         .collect();
     let slope = |off: usize, x: f64| -> f64 {
+        let basis = &bases[usize::from(off == off_w)];
         (0..2)
             .map(|j| basis.eval(j, 1, x).unwrap() * q[off + j])
             .sum()

@@ -8,10 +8,9 @@
 //! zero), gravity and damping off. Errors are in b = βL = (ω²ρL⁴/EI)^(1/4).
 //!
 //! Rayleigh–Ritz gives upper bounds, so every error printed is ≥ 0 up to rounding.
-//! Eigenfunctions diagonalize the no-payload problem exactly; with a tip mass they all
-//! have zero shear at the tip while the true mode does not (EI w'''(L) = −ω² m w(L)), so
-//! they converge algebraically; polynomials (x/L)^(k+1) carry no such constraint and
-//! converge spectrally. Run with `-- --nocapture` for the convergence table (copied into
+//! The default eigenfunctions are those of the beam with the spec's tip body (mC, and I3C
+//! for v, I2C for w, passed by the generated `Model::new`), so they give every case to
+//! rounding; polynomials (x/L)^(k+1) converge spectrally. Run with `-- --nocapture` for the convergence table (copied into
 //! docs/modal-convergence.md).
 
 use model_runtime::linearize::{
@@ -196,8 +195,8 @@ fn tip_mass_first_root() {
             assert!(err > -1e-12, "Rayleigh–Ritz bounds from above");
             match basis {
                 Basis::Polynomials => assert!(err < 1e-6, "{name}: {err:e}"),
-                // Zero tip shear in every eigenfunction: measured 5.7e-5 at 4 modes.
-                Basis::Eigenfunctions => assert!(err < 2e-4, "{name}: {err:e}"),
+                // The loaded beam's own modes (the bare cantilever's gave 5.7e-5).
+                Basis::Eigenfunctions => assert!(err < 1e-12, "{name}: {err:e}"),
             }
         }
     }

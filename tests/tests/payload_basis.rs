@@ -190,64 +190,62 @@ fn payload_eigenfunctions_are_stable_to_14_modes() {
     }
 }
 
-/// The compiled arm (8 modes per field) on the payload basis the engine chooses for it:
-/// the generated `tip_payloads` reads the tip body off the spec's mass form (mC, and I3C
-/// for v, I2C for w), `Basis::build_for` makes the loaded beam's modes, and the model is
-/// built on their tables, so its first three frequencies are the loaded beam's over the
-/// whole grid. (Opt-in: `Model::new` still builds the bare cantilever, see
-/// docs/admissible-functions.md.) Linearized by the runtime with θ and d prescribed,
-/// gravity and damping off; truth is `exact_roots`.
+/// The compiled arm (8 modes per field) with its *default* basis, run the way a user
+/// runs `flexarm modes SCENE`: a scene (θ and d held, gravity and damping off) parsed and
+/// linearized by the driver, `natural_frequencies` of the whole free system. The generated
+/// `Model::new` reads each field's tip body off the spec's mass form (mC, and I3C for v,
+/// I2C for w), so the first three frequencies of each field are the loaded beam's over the
+/// whole grid. v and w get different rotary inertias and Iy = 2 Iz, so the test sees that
+/// each field carries its own payload; their spectra are told apart by sorting the union
+/// of both fields' exact first 8 (all 8 are the loaded beam's own modes). Truth is
+/// `exact_roots`.
 #[test]
-fn the_compiled_arm_on_its_payload_basis_matches_the_payload_grid() {
-    use model_runtime::linearize::symmetric_frequencies;
+fn the_compiled_arm_default_basis_matches_the_payload_grid() {
+    use model_runtime::driver;
     use model_runtime::model::Basis;
-    use workspace_tests::models::Arm8;
 
-    let desc = Arm8::description();
-    let index = |name: &str| desc.parameter_index(name).expect(name);
+    model_runtime::registry::install(models::MODELS);
+    let desc = workspace_tests::models::Arm8::description();
+    let value = |name: &str| desc.defaults()[desc.parameter_index(name).expect(name)];
+    let (rho, l, e, iz) = (value("rho"), value("L"), value("E"), value("Iz"));
+    let iy = 2.0 * iz;
     let mut worst: f64 = 0.0;
     for mu in MU {
-        for iota in IOTA {
-            let mut p = desc.defaults();
-            let (rho, l) = (p[index("rho")], p[index("L")]);
-            p[index("mC")] = mu * rho * l;
-            p[index("I2C")] = iota * rho * l.powi(3);
-            p[index("I3C")] = iota * rho * l.powi(3);
-            let bases: Vec<_> = Arm8::tip_payloads(&p)
-                .expect("valid parameters")
-                .into_iter()
-                .map(|t| Basis::Eigenfunctions.build_for(8, l, t).expect("basis"))
-                .collect();
-            let refs: Vec<&dyn AdmissibleFunctions> = bases
-                .iter()
-                .map(|b| b.as_ref() as &dyn AdmissibleFunctions)
-                .collect();
-            let tables =
-                model_runtime::modal::compute_tables(&Arm8::table_specs(), &refs).expect("tables");
-            let model = Arm8::with_tables(&p, tables).expect("builds");
-            let lin = workspace_tests::linearize_at_rest(
-                &model,
-                &["gravity", "base_damping", "internal_damping"],
-                vec![0, 1],
+        for (k, iota_v) in IOTA.into_iter().enumerate() {
+            let iota_w = IOTA[(k + 2) % IOTA.len()];
+            let text = format!(
+                "model = \"flexible_arm\"\nmodes = {{ v = 8, w = 8 }}\nduration = 1.0\n\
+                 effects_off = [\"gravity\", \"base_damping\", \"internal_damping\"]\n\
+                 [parameters]\nmC = {}\nI3C = {}\nI2C = {}\nIy = {iy}\n\
+                 [prescribed]\ntheta = \"fixed\"\nd = \"fixed\"\n",
+                mu * rho * l,
+                iota_v * rho * l.powi(3),
+                iota_w * rho * l.powi(3),
             );
-            let exact = exact_roots(mu, iota, 3);
-            for (field, second_moment) in [("v", "Iz"), ("w", "Iy")] {
-                let o = desc.coordinate(field).expect(field).offset;
-                let idx: Vec<usize> = (0..8).map(|k| lin.reduced_index(o + k).unwrap()).collect();
-                let sub = |x: &DMatrix<f64>| {
-                    DMatrix::from_fn(idx.len(), idx.len(), |i, j| x[(idx[i], idx[j])])
-                };
-                let omega = symmetric_frequencies(&sub(&lin.stiffness), &sub(&lin.mass)).unwrap();
-                let ei = p[index("E")] * p[index(second_moment)];
-                for k in 0..3 {
-                    // ω from b = βL: ω = b² √(EI/(ρL⁴)).
-                    let want = exact[k] * exact[k] * (ei / (rho * l.powi(4))).sqrt();
-                    let err = (omega[k] - want).abs() / want;
+            let scene = driver::parse(&text, "payload_grid.toml")
+                .unwrap_or_else(|e| panic!("{}", e.render()));
+            let (plan, lin) =
+                driver::linearize_scene(&scene, Basis::default()).expect("linearizes");
+            assert_eq!(plan.n_free(), 16, "v and w free, θ and d held");
+            let omega = driver::natural_frequencies(&lin)
+                .expect("frequencies")
+                .frequencies_rad_s;
+            // ω from b = βL: ω = b² √(EI/(ρL⁴)); (ω, field, mode) ascending.
+            let mut exact: Vec<(f64, &str, usize)> = Vec::new();
+            for (field, iota, ei) in [("v", iota_v, e * iz), ("w", iota_w, e * iy)] {
+                for (m, b) in exact_roots(mu, iota, 8).into_iter().enumerate() {
+                    exact.push((b * b * (ei / (rho * l.powi(4))).sqrt(), field, m));
+                }
+            }
+            exact.sort_by(|a, b| a.0.total_cmp(&b.0));
+            assert_eq!(omega.len(), exact.len());
+            for (got, (want, field, m)) in omega.iter().zip(&exact) {
+                let err = (got - want).abs() / want;
+                if *m < 3 {
                     assert!(
                         err <= 1e-6,
-                        "μ = {mu}, ι = {iota}, {field}, mode {}: ω = {} vs {want} ({err:e})",
-                        k + 1,
-                        omega[k]
+                        "μ = {mu}, ι = {iota_v} (v), {iota_w} (w), {field} mode {}: ω = {got} vs {want} ({err:e})",
+                        m + 1
                     );
                     worst = worst.max(err);
                 }
@@ -255,6 +253,6 @@ fn the_compiled_arm_on_its_payload_basis_matches_the_payload_grid() {
         }
     }
     println!(
-        "compiled arm, default basis, 8 modes: worst rel. error of ω₁..₃ over the grid {worst:.1e}"
+        "compiled arm through the scene path, default basis, 8 modes: worst rel. error of ω₁..₃ of v and w over the grid {worst:.1e}"
     );
 }

@@ -97,7 +97,7 @@ impl Interpreted {
             })
             .collect();
         let length = p[desc.length_parameter.expect("the arm has a length")];
-        let tb = modal_tables(&lay, length, Basis::Eigenfunctions);
+        let tb = modal_tables(&lay, &p, length, Basis::Eigenfunctions);
         Interpreted { dv, lay, tb, p }
     }
 

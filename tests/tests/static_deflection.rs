@@ -10,17 +10,18 @@
 //! already from 2 modes: the tip's influence function G(ξ) = ξ²(3L − ξ)/(6EI) (deflection
 //! under a unit tip load) is a cubic, in the span, and for any Ritz solution w_h,
 //! w_h(L) = a(G, w_h) = f(G) = a(G, w) = w(L) (a the bending energy form, f the load).
-//! So from 2 modes only rounding is left (asserted to 1e-12). Eigenfunctions all have zero
-//! tip shear while the tip load needs EI w'''(L) = mC g, so their error decays as n⁻³
-//! (printed; 3.3e-4 at 4 modes, 4.0e-5 at 8).
+//! So from 2 modes only rounding is left (asserted to 1e-12). The default eigenfunctions
+//! are those of the beam with its payload: their tip shear is the dynamic −ω²mC φ(L), not
+//! the static load's EI w'''(L) = mC g, so they are close but not exact (printed; 1.1e-6
+//! at 4 modes, 1.4e-7 at 8; the bare cantilever's, zero tip shear, gave 3.3e-4, 4.0e-5).
 //!
 //! K q = f_gravity with K = −∂f/∂q and f_gravity = f(q = 0) (the gravity load), over the
 //! free coordinates (theta and d prescribed), from `model_runtime::linearize`; then
-//! w(L) = Σ φ_j(L) q_j with φ_j(L) from the same basis (`Basis::build`). Once the model's
-//! `tip_value` is emitted it must give the same number.
+//! w(L) = Σ φ_j(L) q_j with φ_j(L) from the same basis (`Basis::build_for` with the
+//! model's `tip_payloads`). The model's `tip_value` must give the same number.
 
 use model_runtime::linearize::{linearize, LinearizeOptions, OperatingPoint};
-use model_runtime::model::{Basis, Model, ModelDescription};
+use model_runtime::model::{Basis, Model, ModelDescription, TipPayload};
 use nalgebra::DVector;
 use workspace_tests::models::*;
 
@@ -33,6 +34,18 @@ fn build(modes: usize, p: &[f64], basis: Basis) -> Box<dyn Model> {
         8 => Box::new(Arm8::new(p, basis).unwrap()),
         _ => unreachable!("no model compiled with {modes} modes"),
     }
+}
+
+fn tip_payloads(modes: usize, p: &[f64]) -> Vec<TipPayload> {
+    match modes {
+        1 => Arm1::tip_payloads(p),
+        2 => Arm2::tip_payloads(p),
+        4 => Arm4::tip_payloads(p),
+        6 => Arm6::tip_payloads(p),
+        8 => Arm8::tip_payloads(p),
+        _ => unreachable!("no model compiled with {modes} modes"),
+    }
+    .unwrap()
 }
 
 fn param(desc: &ModelDescription, p: &[f64], name: &str) -> f64 {
@@ -101,7 +114,10 @@ fn deflection(modes: usize, basis: Basis) -> Deflection {
     let w = desc.coordinate("w").unwrap();
     let v = desc.coordinate("v").unwrap();
     let l = param(desc, &p, "L");
-    let phi = basis.build(w.count, l).unwrap();
+    // w's basis as the model builds it: with its tip body (field 1 of `MODES`).
+    let phi = basis
+        .build_for(w.count, l, tip_payloads(modes, &p)[1])
+        .unwrap();
     let tip = |q: &[f64]| -> f64 {
         (0..w.count)
             .map(|j| phi.eval(j, 0, l).unwrap() * q[w.offset + j])
@@ -175,8 +191,10 @@ fn gravity_tip_deflection() {
                 }
                 _ => {
                     // Not a theorem for the tip value alone (it is for the compliance), but
-                    // measured: |w(L)| grows to the exact value from below.
-                    assert!(d.linear / exact <= 1.0 + 1e-12 && err.abs() <= previous + 1e-12);
+                    // measured: |w(L) error| falls as modes are added. The loaded modes
+                    // overshoot (their tip shear is the dynamic −ω²mφ(L), not the static
+                    // load's), so the sign is not asserted.
+                    assert!(err.abs() <= previous + 1e-12, "{modes}: {err:e}");
                     previous = err.abs();
                 }
             }

@@ -695,8 +695,8 @@ impl Emitter<'_> {
     fn struct_decl(&self) -> String {
         format!(
             "/// The `{}` model, generated from its spec by model-gen.\n\
-             pub struct {} {{ p: Vec<f64>, c: Vec<f64>, tb: Vec<Vec<f64>>, flat: Vec<f64>, m0: Vec<f64>, m_base: Vec<f64>, m_switched: Vec<(u64, Vec<(usize, f64)>)>, desc: {}::model::ModelDescription }}\n",
-            self.model.name, self.name, self.rt
+             pub struct {} {{ p: Vec<f64>, c: Vec<f64>, tb: Vec<Vec<f64>>, flat: Vec<f64>, m0: Vec<f64>, m_base: Vec<f64>, m_switched: Vec<(u64, Vec<(usize, f64)>)>, payloads: Vec<{}::model::TipPayload>, desc: {}::model::ModelDescription }}\n",
+            self.model.name, self.name, self.rt, self.rt
         )
     }
 
@@ -872,13 +872,14 @@ impl {name} {{
         let desc = Self::description();
         desc.validate(p)?;
         let length = {length_code};
+        let payloads = Self::tip_payloads(p)?;
         let mut bases = Vec::new();
-        for n in Self::MODES {{
-            bases.push(basis.build(*n, length)?);
+        for (n, payload) in Self::MODES.iter().zip(&payloads) {{
+            bases.push(basis.build_for(*n, length, *payload)?);
         }}
         let refs: Vec<&dyn {rt}::modes::AdmissibleFunctions> = bases.iter().map(|b| b.as_ref() as &dyn {rt}::modes::AdmissibleFunctions).collect();
         let tb = {rt}::modal::compute_tables(&Self::table_specs(), &refs)?;
-        Self::with_tables(p, tb)
+        Self::with_tables_for(p, tb, payloads)
     }}
 
     /// Per field, the tip body its basis is built for: the tip terms of the field's mass
@@ -889,10 +890,19 @@ impl {name} {{
         Ok(vec![{payloads}])
     }}
 
-    /// Build from precomputed tables (in `table_specs()` order).
+    /// Build from precomputed tables (in `table_specs()` order) on the bases `new` builds
+    /// for these parameters (each field with its `tip_payloads`).
     pub fn with_tables(p: &[f64], tb: Vec<Vec<f64>>) -> Result<Self, {rt}::model::ModelError> {{
+        Self::with_tables_for(p, tb, Self::tip_payloads(p)?)
+    }}
+
+    /// Build from tables computed on bases built for `payloads` (one per field), which
+    /// may differ from these parameters' (an effect's parameters zeroed on the full
+    /// model's basis); the validity monitor rebuilds the shapes from them.
+    pub fn with_tables_for(p: &[f64], tb: Vec<Vec<f64>>, payloads: Vec<{rt}::model::TipPayload>) -> Result<Self, {rt}::model::ModelError> {{
         let desc = Self::description();
         desc.validate(p)?;
+        {rt}::model::check_len("tip payloads", payloads.len(), Self::MODES.len())?;
         {rt}::model::check_len("tables", tb.len(), {ntables})?;
         const TABLE_LENS: [usize; {ntables}] = [{lens}];
         for (k, t) in tb.iter().enumerate() {{
@@ -914,7 +924,7 @@ impl {name} {{
         }}
         let mut m0 = m_base.clone();
         Self::add_switched(&m_switched, u64::MAX, &mut m0);
-        Ok(Self {{ p: p.to_vec(), c, tb, flat, m0, m_base, m_switched, desc }})
+        Ok(Self {{ p: p.to_vec(), c, tb, flat, m0, m_base, m_switched, payloads, desc }})
     }}
 
     /// The part of M that does not depend on the coordinates, one matrix per effect
@@ -1118,7 +1128,8 @@ impl {name} {{
         )
     }
 
-    /// `tip_value`: Σ φ_j(L) q_j of a field, from its tip table.
+    /// `tip_value`: Σ φ_j(L) q_j of a field, from its tip table; `field_payloads`: the
+    /// tip bodies the tables' bases were built for.
     fn tip_value_fn(&self) -> String {
         let lay = self.lay;
         let arms: Vec<String> = lay
@@ -1143,7 +1154,12 @@ impl {name} {{
             _ => f64::NAN,
         }}
     }}
+
+    fn field_payloads(&self) -> Vec<{rt}::model::TipPayload> {{
+        self.payloads.clone()
+    }}
 "#,
+            rt = self.rt,
             dim = lay.dim,
             arms = arms.join("\n"),
         )

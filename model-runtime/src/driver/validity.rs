@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use crate::integrate::Method;
-use crate::model::{Basis, Model};
+use crate::model::{Basis, CoordinateDesc, Model, TipPayload};
 use crate::scene::ValiditySettings;
 
 use super::plan::Plan;
@@ -114,6 +114,7 @@ impl ValidityMonitor {
             .map(|s| length * s as f64 / STATIONS as f64)
             .collect();
         let field_coords: Vec<_> = desc.coordinates.iter().filter(|c| c.is_field).collect();
+        let payloads = model.field_payloads();
         let mut probes = Vec::new();
         for (name, fi) in &plan.fields {
             let Some(c) = field_coords.get(*fi) else {
@@ -128,12 +129,16 @@ impl ValidityMonitor {
                 .max_deflection_ratio
                 .or(spec_bound)
                 .unwrap_or(f64::INFINITY);
+            // The model's own basis (with the field's tip body), checked against the tip
+            // values the model's tables hold: shapes of another basis would misread q.
+            let payload = payloads.get(*fi).copied().unwrap_or(TipPayload::NONE);
             let functions = basis
-                .build(c.count, length)
+                .build_for(c.count, length, payload)
                 .map_err(|e| setup(format!("validity monitor, field `{name}`: {e}")))?;
             let table = functions
                 .eval_batch(0, &stations)
                 .map_err(|e| setup(format!("validity monitor, field `{name}`: {e}")))?;
+            check_tip_values(model, *fi, c, &table, name)?;
             let mut phi = Vec::with_capacity(STATIONS * c.count);
             for s in 0..STATIONS {
                 for j in 0..c.count {
@@ -350,6 +355,39 @@ fn remedy(method: Method) -> &'static str {
 
 fn setup(message: String) -> DriverError {
     DriverError::Setup { message }
+}
+
+/// The monitor's φ_j(L) (the last station) against the model's `tip_value` of the unit
+/// vectors. A model that does not report tip values (all exactly 0) is not checked.
+fn check_tip_values(
+    model: &dyn Model,
+    field: usize,
+    c: &CoordinateDesc,
+    table: &nalgebra::DMatrix<f64>,
+    name: &str,
+) -> Result<(), DriverError> {
+    let mut q = vec![0.0; model.dim()];
+    let mut from_model = Vec::with_capacity(c.count);
+    for j in 0..c.count {
+        q[c.offset + j] = 1.0;
+        from_model.push(model.tip_value(field, &q));
+        q[c.offset + j] = 0.0;
+    }
+    if from_model.iter().all(|v| *v == 0.0) {
+        return Ok(());
+    }
+    for (j, m) in from_model.iter().enumerate() {
+        let rebuilt = table[(STATIONS - 1, j)];
+        if (m - rebuilt).abs() > 1e-9 * (1.0 + rebuilt.abs()) {
+            return Err(setup(format!(
+                "validity monitor, field `{name}`: mode {} has tip value {m} in the model's \
+                 tables but {rebuilt} in the basis the monitor rebuilt; the model was built \
+                 on other admissible functions than its `new` with this basis makes",
+                j + 1
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The fastest mode of the linearization at time t (about the initial state, the drives

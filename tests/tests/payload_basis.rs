@@ -256,3 +256,130 @@ fn the_compiled_arm_default_basis_matches_the_payload_grid() {
         "compiled arm through the scene path, default basis, 8 modes: worst rel. error of ω₁..₃ of v and w over the grid {worst:.1e}"
     );
 }
+
+fn heavy_scene() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/hard/payload_heavy.toml")
+}
+
+/// scenes/hard/payload_heavy.toml (μ = 10, gravity applied at t = 0) with the default
+/// basis. The last attempt at this default reported it blown up (|w|/L = 1.007 at
+/// 0.218 s): the validity monitor read the payload basis's coordinates through the bare
+/// cantilever's shapes. Now the monitor rebuilds the model's own basis; its maximum at
+/// the tip must equal the generated code's tip value (tip tables), and the run must
+/// look like linear theory: gravity applied suddenly to a beam at rest gives a first
+/// peak of twice the static sag, w_s = mC g L³/(3EI) + ρ g L⁴/(8EI), half a first
+/// period π/ω₁ after the start (ω₁ of the loaded beam, `exact_roots`). Tolerance 5 %:
+/// the torque pulse, the damping and the ordering's terms (|w|/L reaches 0.3 here).
+#[test]
+fn the_heavy_payload_runs_and_the_monitor_reads_the_models_own_shapes() {
+    use model_runtime::driver::{self, RunOptions, RunStatus};
+    use model_runtime::model::Basis;
+
+    model_runtime::registry::install(models::MODELS);
+    let path = heavy_scene();
+    let mut scene = driver::load(&path).unwrap_or_else(|e| panic!("{}", e.render()));
+    let tmp = tempfile::tempdir().unwrap();
+    scene.output.dir = tmp.path().join("payload_heavy");
+    scene.output.plots = false;
+    let options = RunOptions {
+        basis: Basis::default(),
+        ..RunOptions::default()
+    };
+    let report = driver::run_scene(&scene, &options).expect("runs");
+    assert_eq!(report.summary.status, RunStatus::Completed);
+    let text = std::fs::read_to_string(report.dir.join("timeseries.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (it, iw) = (col("t"), col("w_tip"));
+    let (mut peak, mut t_peak) = (0.0_f64, 0.0);
+    for line in lines {
+        let row: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        if row[iw].abs() > peak {
+            (peak, t_peak) = (row[iw].abs(), row[it]);
+        }
+    }
+    let desc = workspace_tests::models::Arm4::description();
+    let mut p = desc.defaults();
+    for x in &scene.parameters {
+        p[desc.parameter_index(&x.name).unwrap()] = x.value;
+    }
+    let v = |n: &str| p[desc.parameter_index(n).unwrap()];
+    let (l, rho, ei, mc, g) = (v("L"), v("rho"), v("E") * v("Iy"), v("mC"), v("g"));
+    let validity = &report.summary.validity;
+    println!("{validity:?}");
+    assert_eq!(
+        validity.max_deflection_ratio_x,
+        Some(l),
+        "the maximum is at the tip"
+    );
+    let w_ratio = validity.deflection_ratios["w"];
+    // The monitor samples at the output times, as the CSV does.
+    assert!(
+        (w_ratio - peak / l).abs() <= 1e-9 * w_ratio,
+        "monitor {w_ratio} vs tip value {}",
+        peak / l
+    );
+    let sag = mc * g * l.powi(3) / (3.0 * ei) + rho * g * l.powi(4) / (8.0 * ei);
+    let b1 = exact_roots(mc / (rho * l), v("I2C") / (rho * l.powi(3)), 1)[0];
+    let half_period = std::f64::consts::PI / (b1 * b1 * (ei / (rho * l.powi(4))).sqrt());
+    println!(
+        "peak |w_tip| {peak:.5} m at {t_peak:.4} s; twice the static sag {:.5} m, π/ω₁ = {half_period:.4} s",
+        2.0 * sag
+    );
+    assert!((peak / (2.0 * sag) - 1.0).abs() < 0.05);
+    assert!((t_peak / half_period - 1.0).abs() < 0.05);
+}
+
+/// A model whose tables are not on the basis it reports (`with_tables_for` given the
+/// bare cantilever's tables but the payload's tip bodies) is refused by the validity
+/// monitor, which would otherwise misread every deflection; given the tip bodies that
+/// match (none), the same tables run.
+#[test]
+fn a_model_on_other_shapes_than_it_reports_is_refused() {
+    use model_runtime::driver::{self, DriverError, RunOptions};
+    use model_runtime::model::{Basis, TipPayload};
+    use workspace_tests::models::Arm4;
+
+    model_runtime::registry::install(models::MODELS);
+    let path = heavy_scene();
+    let mut scene = driver::load(&path).unwrap_or_else(|e| panic!("{}", e.render()));
+    let tmp = tempfile::tempdir().unwrap();
+    scene.output.dir = tmp.path().join("mismatch");
+    scene.output.plots = false;
+    scene.duration = 0.05;
+    let desc = Arm4::description();
+    let mut p = desc.defaults();
+    for x in &scene.parameters {
+        p[desc.parameter_index(&x.name).unwrap()] = x.value;
+    }
+    let l = p[desc.parameter_index("L").unwrap()];
+    let bare: Vec<_> = Arm4::MODES
+        .iter()
+        .map(|n| Basis::Eigenfunctions.build(*n, l).unwrap())
+        .collect();
+    let refs: Vec<&dyn AdmissibleFunctions> = bare
+        .iter()
+        .map(|b| b.as_ref() as &dyn AdmissibleFunctions)
+        .collect();
+    let tables = model_runtime::modal::compute_tables(&Arm4::table_specs(), &refs).unwrap();
+    let compiled = model_runtime::registry::find_model("flexible_arm").unwrap();
+    let run = |payloads: Vec<TipPayload>| {
+        let model = Arm4::with_tables_for(&p, tables.clone(), payloads).unwrap();
+        driver::run_model(
+            &scene,
+            &model,
+            compiled,
+            &RunOptions::default(),
+            std::time::Instant::now(),
+        )
+    };
+    match run(Arm4::tip_payloads(&p).unwrap()) {
+        Err(DriverError::Setup { message }) => {
+            println!("{message}");
+            assert!(message.contains("validity monitor, field `v`"), "{message}");
+        }
+        other => panic!("not refused: {:?}", other.map(|r| r.summary.status)),
+    }
+    run(vec![TipPayload::NONE; 2]).expect("the bare tables with the bare shapes run");
+}

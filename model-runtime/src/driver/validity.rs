@@ -381,8 +381,9 @@ fn check_tip_values(
         if (m - rebuilt).abs() > 1e-9 * (1.0 + rebuilt.abs()) {
             return Err(setup(format!(
                 "validity monitor, field `{name}`: mode {} has tip value {m} in the model's \
-                 tables but {rebuilt} in the basis the monitor rebuilt; the model was built \
-                 on other admissible functions than its `new` with this basis makes",
+                 tables but {rebuilt} in the basis rebuilt from the tip bodies it reports \
+                 (`Model::field_payloads`): its tables are on other admissible functions \
+                 (build it with `new`, or `with_tables_for` and the payloads of its tables)",
                 j + 1
             )));
         }

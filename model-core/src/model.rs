@@ -1,7 +1,7 @@
 //! The interface every generated model implements, and what it tells the runtime about
 //! itself: coordinates, parameters, inputs and effects.
 
-use crate::modes::{AdmissibleFunctions, CantileverModes, ModesError, Polynomials};
+use crate::modes::{AdmissibleFunctions, CantileverModes, ModesError, Polynomials, ShaftModes};
 use thiserror::Error;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -231,6 +231,47 @@ impl Basis {
                 payload.inertia_ratio,
             )?),
             Basis::Polynomials => Box::new(Polynomials::new(count, length)?),
+        })
+    }
+}
+
+/// What a field's admissible functions must be, as the engine read it off the spec: the
+/// field's differential order (from its stiffness) and its support at x = 0. The free
+/// end's conditions are natural, so the family only fixes the essential ones and, for the
+/// eigenfunction families, which operator's modes to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum FieldKind {
+    /// Fourth order, clamped (φ = φ' = 0 at 0): bending.
+    #[default]
+    ClampedBeam,
+    /// Fourth order, pinned (φ = 0, φ'' natural at 0): no eigenfunction family here yet,
+    /// polynomials from x on.
+    PinnedBeam,
+    /// Second order, fixed (φ = 0 at 0): twist, axial stretch, a string.
+    FixedShaft,
+}
+
+impl Basis {
+    /// The basis of a field of kind `kind` carrying `payload` at x = L. For a
+    /// second-order field the payload's `mass_ratio` is the tip inertia of its own form
+    /// (I/(ρI_p L) for a twist), and its `inertia_ratio` is unused.
+    pub fn build_field(
+        self,
+        kind: FieldKind,
+        count: usize,
+        length: f64,
+        payload: TipPayload,
+    ) -> Result<Box<dyn AdmissibleFunctions + Send + Sync>, ModesError> {
+        Ok(match (kind, self) {
+            (FieldKind::ClampedBeam, _) => self.build_for(count, length, payload)?,
+            (FieldKind::FixedShaft, Basis::Eigenfunctions) => Box::new(ShaftModes::with_tip(
+                count,
+                length,
+                payload.mass_ratio,
+            )?),
+            (FieldKind::FixedShaft | FieldKind::PinnedBeam, _) => {
+                Box::new(Polynomials::starting_at(count, length, 1)?)
+            }
         })
     }
 }

@@ -335,3 +335,56 @@ fn a_product_of_many_modal_amplitudes_is_refused_not_ground_through() {
         "{d:?}"
     );
 }
+
+/// The torsion spec (a second-order twist field beside the arm's bending fields).
+fn torsion() -> String {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../specs/flexible_arm_torsion.kane"
+    );
+    std::fs::read_to_string(path).expect("specs/flexible_arm_torsion.kane is readable")
+}
+
+#[test]
+fn the_torsion_spec_checks_and_its_twist_gets_shaft_modes() {
+    let src = torsion();
+    let diags = diagnostics(src.clone());
+    assert!(
+        diags.iter().all(|d| !d.is_error()),
+        "{}",
+        model_gen::render_all(&diags, FILE, &src)
+    );
+    let dv = model_gen::derive(&src).expect("derives");
+    let mm = model_gen::discretize(&dv).expect("discretizes");
+    let kinds: Vec<(&str, _)> = mm
+        .fields
+        .iter()
+        .map(|f| dv.model.name(*f))
+        .zip(mm.kinds.iter().copied())
+        .collect();
+    use model_gen::codegen::kind::FieldKind::*;
+    assert_eq!(
+        kinds,
+        [("v", ClampedBeam), ("w", ClampedBeam), ("phi", FixedShaft)]
+    );
+}
+
+#[test]
+fn clamped_on_a_second_order_field_is_too_many_conditions_at_the_support() {
+    // `clamped` says phi = phi' = 0 at the hub; the twist's equation G*J*phi'' takes one.
+    let src = torsion().replacen("field phi(x) order 1 fixed", "field phi(x) order 1 clamped", 1);
+    let d = located(&src, "second-order field", "field phi(x) order 1 ", "clamped");
+    assert!(d.help.as_deref().unwrap_or("").contains("`fixed`"), "{d:?}");
+    let src = torsion().replacen("field phi(x) order 1 fixed", "field phi(x) order 1 pinned", 1);
+    located(&src, "takes one condition", "field phi(x) order 1 ", "pinned");
+}
+
+#[test]
+fn fixed_on_a_fourth_order_field_is_too_few_conditions_at_the_support() {
+    // `fixed` (w = 0 only) on the bending field w: its root term E*Iy*w''*dw' would need
+    // w' = 0 too. Said at the support, with both valid fourth-order supports.
+    let src = edit("field w(x) order 1 clamped", "field w(x) order 1 fixed");
+    let d = located(&src, "fourth-order field", "field w(x) order 1 ", "fixed");
+    let help = d.help.as_deref().unwrap_or("");
+    assert!(help.contains("`clamped`") && help.contains("`pinned`"), "{d:?}");
+}

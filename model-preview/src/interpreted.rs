@@ -9,7 +9,7 @@ use model_gen::codegen::discretize::{Shape as GenShape, TableFactor, TimeFactor}
 use model_gen::codegen::interpret::{interpret_forces, interpret_mass};
 use model_gen::codegen::layout::{layout, Layout, Variant};
 use model_runtime::modal::{compute_tables, Factor, Shape, TableSpec};
-use model_runtime::model::{Basis, Model, ModelDescription, ModelError};
+use model_runtime::model::{Basis, FieldKind, Model, ModelDescription, ModelError, TipPayload};
 use model_runtime::modes::AdmissibleFunctions;
 
 pub struct InterpretedModel {
@@ -55,6 +55,16 @@ pub fn table_spec(t: &model_gen::codegen::layout::TableSpec) -> TableSpec {
     }
 }
 
+/// The runtime's name for the engine's basis family.
+pub fn field_kind(k: model_gen::codegen::kind::FieldKind) -> FieldKind {
+    use model_gen::codegen::kind::FieldKind as K;
+    match k {
+        K::ClampedBeam => FieldKind::ClampedBeam,
+        K::PinnedBeam => FieldKind::PinnedBeam,
+        K::FixedShaft => FieldKind::FixedShaft,
+    }
+}
+
 /// Every modal table of a layout, on `basis` with beam length `length`: what a generated
 /// model computes in its constructor.
 pub fn modal_tables(lay: &Layout, length: f64, basis: Basis) -> Vec<Vec<f64>> {
@@ -70,7 +80,8 @@ pub fn try_modal_tables(
     let bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = lay
         .fields
         .iter()
-        .map(|(_, _, n)| basis.build(*n, length))
+        .zip(&lay.kinds)
+        .map(|((_, _, n), k)| basis.build_field(field_kind(*k), *n, length, TipPayload::NONE))
         .collect::<Result<_, _>>()?;
     let refs: Vec<&dyn AdmissibleFunctions> = bases
         .iter()

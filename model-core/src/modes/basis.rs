@@ -84,10 +84,18 @@ pub(crate) fn check_args(
 pub struct Polynomials {
     count: usize,
     length: f64,
+    first: usize,
 }
 
 impl Polynomials {
     pub fn new(count: usize, length: f64) -> Result<Self, ModesError> {
+        Self::starting_at(count, length, 2)
+    }
+
+    /// (x/L)^(first + i): the fallback family for any support, `first` being the number
+    /// of derivatives that vanish at x = 0 (1 for a fixed twist or a pinned beam, 2 for a
+    /// clamped beam). Complete in the limit whatever the natural conditions at L.
+    pub fn starting_at(count: usize, length: f64, first: usize) -> Result<Self, ModesError> {
         positive("beam length L", length)?;
         if count == 0 {
             return Err(ModesError::TooSmall {
@@ -96,18 +104,26 @@ impl Polynomials {
                 got: 0,
             });
         }
-        Ok(Self { count, length })
+        Ok(Self {
+            count,
+            length,
+            first,
+        })
     }
 
-    /// Exponent of function i: (x/L)^(i+2).
+    /// Exponent of function i: (x/L)^(i + first), (x/L)^(i+2) for the clamped family.
     pub fn exponent(&self, i: usize) -> usize {
-        i + 2
+        i + self.first
     }
 }
 
 impl AdmissibleFunctions for Polynomials {
     fn name(&self) -> &str {
-        "polynomials (x/L)^(k+1)"
+        match self.first {
+            2 => "polynomials (x/L)^(k+1)",
+            1 => "polynomials (x/L)^k",
+            _ => "polynomials (x/L)^(k+first-1)",
+        }
     }
     fn count(&self) -> usize {
         self.count
@@ -117,7 +133,7 @@ impl AdmissibleFunctions for Polynomials {
     }
     fn content(&self) -> SpectralContent {
         SpectralContent {
-            poly_degree: self.count + 1,
+            poly_degree: self.count + self.first - 1,
             phase: 0.0,
         }
     }

@@ -8,6 +8,8 @@
 //! - [`quadrature`]: composite rule on [a, b] with integrate / outboard / inboard operators.
 //! - [`basis`]: the [`AdmissibleFunctions`] trait, polynomials and closure-supplied bases.
 //! - [`cantilever`]: clamped-free eigenfunctions in a stable form, and their roots.
+//! - [`rayleigh`]: clamped-free Rayleigh-beam eigenfunctions (rotary inertia kept).
+//! - [`shaft`]: eigenfunctions of second-order fields (twist, axial) fixed at 0.
 //! - [`tables`]: modal-integral tables computed once per parameter set.
 //! - [`frequency`]: exact frequency equations (tip mass, tip rotary inertia).
 //!
@@ -20,7 +22,9 @@ mod error;
 pub mod frequency;
 pub mod gauss;
 pub mod quadrature;
+pub mod rayleigh;
 mod roots;
+pub mod shaft;
 pub mod tables;
 #[cfg(test)]
 mod tests;
@@ -34,4 +38,6 @@ pub use frequency::{
 };
 pub use gauss::{gauss_legendre, GaussLegendre};
 pub use quadrature::Quadrature;
+pub use rayleigh::{rayleigh_cantilever_roots, RayleighModes};
+pub use shaft::{shaft_tip_roots, ShaftModes};
 pub use tables::{product_table, ModalTables};

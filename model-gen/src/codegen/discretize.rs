@@ -93,6 +93,8 @@ pub struct ModalModel {
     pub equations: Vec<ModalEquation>,
     /// The fields that get modes.
     pub fields: Vec<Sym>,
+    /// Per field, the family of its admissible functions (`kind`).
+    pub kinds: Vec<crate::codegen::kind::FieldKind>,
     pub coordinates: Vec<Sym>,
     pub audit: Audit,
 }
@@ -680,6 +682,9 @@ pub fn discretize_with(dv: &Derivation, weak_form: bool) -> Result<ModalModel, D
                 .any(|e| matches!(e.coord, Atom::Field { sym, .. } if sym == *f) && !e.eliminated)
         })
         .collect();
+    // A support that does not fit the field's order is a spec error at the support,
+    // found before integration by parts would trip over the boundary terms it leaves.
+    let kinds = crate::codegen::kind::field_kinds(dv, &fields)?;
     let coordinates = model.coordinates();
     let mut equations = Vec::new();
     for c in &coordinates {
@@ -771,6 +776,7 @@ pub fn discretize_with(dv: &Derivation, weak_form: bool) -> Result<ModalModel, D
     let mut mm = ModalModel {
         equations,
         fields,
+        kinds,
         coordinates,
         audit,
     };

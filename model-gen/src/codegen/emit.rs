@@ -835,6 +835,11 @@ impl Emitter<'_> {
     ) -> String {
         let (rt, name, lay) = (self.rt, self.name, self.lay);
         let field_counts: Vec<String> = lay.fields.iter().map(|f| f.2.to_string()).collect();
+        let field_kinds: Vec<String> = lay
+            .kinds
+            .iter()
+            .map(|k| format!("{rt}::model::FieldKind::{}", k.code()))
+            .collect();
         let spec_src = match spec_path {
             Some(p) => format!("include_str!({})", rust_str(p)),
             None => "\"\"".into(),
@@ -855,6 +860,8 @@ impl {name} {{
     pub const DIM: usize = {dim};
     /// Mode counts per field, in state order.
     pub const MODES: &'static [usize] = &[{field_counts}];
+    /// Per field, its basis family (differential order and support, as the engine read them).
+    pub const FIELD_KINDS: &'static [{rt}::model::FieldKind] = &[{field_kinds}];
     /// Whether the mass matrix is independent of the coordinates.
     pub const MASS_IS_CONSTANT: bool = {mconst};
     /// The spec this model was generated from (included so that editing it rebuilds).
@@ -873,8 +880,8 @@ impl {name} {{
         desc.validate(p)?;
         let length = {length_code};
         let mut bases = Vec::new();
-        for n in Self::MODES {{
-            bases.push(basis.build(*n, length)?);
+        for (n, kind) in Self::MODES.iter().zip(Self::FIELD_KINDS) {{
+            bases.push(basis.build_field(*kind, *n, length, {rt}::model::TipPayload::NONE)?);
         }}
         let refs: Vec<&dyn {rt}::modes::AdmissibleFunctions> = bases.iter().map(|b| b.as_ref() as &dyn {rt}::modes::AdmissibleFunctions).collect();
         let tb = {rt}::modal::compute_tables(&Self::table_specs(), &refs)?;
@@ -947,6 +954,7 @@ impl {name} {{
 "#,
             dim = lay.dim,
             field_counts = field_counts.join(", "),
+            field_kinds = field_kinds.join(", "),
             mconst = lay.mass_is_constant(),
             description = self.description_fn(),
             specs = specs.join(",\n"),

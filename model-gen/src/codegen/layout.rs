@@ -58,6 +58,8 @@ pub struct Layout {
     pub tip_tables: Vec<usize>,
     /// Per field, the mass form its basis is built for (`tip`).
     pub mass_forms: Vec<super::tip::MassForm>,
+    /// Per field, the family of its admissible functions (`kind`).
+    pub kinds: Vec<super::kind::FieldKind>,
 }
 
 pub(crate) fn err(msg: impl Into<String>) -> Diagnostic {
@@ -157,6 +159,7 @@ pub fn layout(model: &Model, mm: &ModalModel, variant: &Variant) -> Result<Layou
             .iter()
             .map(|f| super::tip::mass_form(mm, *f))
             .collect(),
+        kinds: mm.kinds.clone(),
     };
     let mut table_ids: BTreeMap<TableSpec, usize> = BTreeMap::new();
     for eq in &mm.equations {

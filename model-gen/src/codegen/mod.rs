@@ -5,6 +5,7 @@
 pub mod discretize;
 pub mod emit;
 pub mod interpret;
+pub mod kind;
 pub mod layout;
 pub mod ops;
 pub mod registry;

@@ -28,6 +28,8 @@ pub enum SymKind {
     SectionVar,
     Field {
         support: Support,
+        /// Where the spec states the support (None: not stated, i.e. free).
+        support_span: Option<Span>,
     },
     /// A named derived field (e.g. an axial force); `def` in terms of the other symbols.
     DerivedField {
@@ -316,7 +318,7 @@ impl Model {
             ..
         } = a
         {
-            if let SymKind::Field { support } = self.info(*sym).kind {
+            if let SymKind::Field { support, .. } = self.info(*sym).kind {
                 return match support {
                     Support::Clamped => *dx <= 1,
                     Support::Pinned => *dx == 0 || *dx == 2,

@@ -358,7 +358,10 @@ impl<'a> Resolver<'a> {
                     };
                     self.declare(
                         name,
-                        SymKind::Field { support: sup },
+                        SymKind::Field {
+                            support: sup,
+                            support_span: support.as_ref().map(|s| s.span),
+                        },
                         order.value,
                         doc.clone(),
                     );

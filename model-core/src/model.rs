@@ -264,11 +264,9 @@ impl Basis {
     ) -> Result<Box<dyn AdmissibleFunctions + Send + Sync>, ModesError> {
         Ok(match (kind, self) {
             (FieldKind::ClampedBeam, _) => self.build_for(count, length, payload)?,
-            (FieldKind::FixedShaft, Basis::Eigenfunctions) => Box::new(ShaftModes::with_tip(
-                count,
-                length,
-                payload.mass_ratio,
-            )?),
+            (FieldKind::FixedShaft, Basis::Eigenfunctions) => {
+                Box::new(ShaftModes::with_tip(count, length, payload.mass_ratio)?)
+            }
             (FieldKind::FixedShaft | FieldKind::PinnedBeam, _) => {
                 Box::new(Polynomials::starting_at(count, length, 1)?)
             }

@@ -372,11 +372,29 @@ fn the_torsion_spec_checks_and_its_twist_gets_shaft_modes() {
 #[test]
 fn clamped_on_a_second_order_field_is_too_many_conditions_at_the_support() {
     // `clamped` says phi = phi' = 0 at the hub; the twist's equation G*J*phi'' takes one.
-    let src = torsion().replacen("field phi(x) order 1 fixed", "field phi(x) order 1 clamped", 1);
-    let d = located(&src, "second-order field", "field phi(x) order 1 ", "clamped");
+    let src = torsion().replacen(
+        "field phi(x) order 1 fixed",
+        "field phi(x) order 1 clamped",
+        1,
+    );
+    let d = located(
+        &src,
+        "second-order field",
+        "field phi(x) order 1 ",
+        "clamped",
+    );
     assert!(d.help.as_deref().unwrap_or("").contains("`fixed`"), "{d:?}");
-    let src = torsion().replacen("field phi(x) order 1 fixed", "field phi(x) order 1 pinned", 1);
-    located(&src, "takes one condition", "field phi(x) order 1 ", "pinned");
+    let src = torsion().replacen(
+        "field phi(x) order 1 fixed",
+        "field phi(x) order 1 pinned",
+        1,
+    );
+    located(
+        &src,
+        "takes one condition",
+        "field phi(x) order 1 ",
+        "pinned",
+    );
 }
 
 #[test]
@@ -386,5 +404,8 @@ fn fixed_on_a_fourth_order_field_is_too_few_conditions_at_the_support() {
     let src = edit("field w(x) order 1 clamped", "field w(x) order 1 fixed");
     let d = located(&src, "fourth-order field", "field w(x) order 1 ", "fixed");
     let help = d.help.as_deref().unwrap_or("");
-    assert!(help.contains("`clamped`") && help.contains("`pinned`"), "{d:?}");
+    assert!(
+        help.contains("`clamped`") && help.contains("`pinned`"),
+        "{d:?}"
+    );
 }

@@ -65,8 +65,11 @@ fn field_frequencies(model: &dyn Model, lin: &Linearization, field: &str) -> Vec
             off.abs().max()
         );
     }
-    symmetric_frequencies(&block(&lin.stiffness, &own, &own), &block(&lin.mass, &own, &own))
-        .expect("frequencies")
+    symmetric_frequencies(
+        &block(&lin.stiffness, &own, &own),
+        &block(&lin.mass, &own, &own),
+    )
+    .expect("frequencies")
 }
 
 /// √(GJ/(ρI_p)) / L: ω = b · this.
@@ -105,7 +108,11 @@ fn with_tip_bases(p: &[f64]) -> Torsion4 {
         .iter()
         .zip(Torsion4::FIELD_KINDS)
         .zip(payloads)
-        .map(|((n, kind), t)| Basis::Eigenfunctions.build_field(*kind, *n, l, t).expect("basis"))
+        .map(|((n, kind), t)| {
+            Basis::Eigenfunctions
+                .build_field(*kind, *n, l, t)
+                .expect("basis")
+        })
         .collect();
     let refs: Vec<&dyn AdmissibleFunctions> = bases
         .iter()
@@ -123,7 +130,7 @@ fn show(v: &[f64]) -> Vec<String> {
     v.iter().map(|x| format!("{x:.1e}")).collect()
 }
 
-/// Measured: 4 modes, all four within 4e-15 of the shaft formula (asserted 1e-9).
+/// Measured: at 4 modes all four within 6.4e-16 of the shaft formula (asserted 1e-9).
 #[test]
 fn the_free_twist_has_the_clamped_free_shaft_frequencies() {
     let p = params(&[("I1C", 0.0)]);
@@ -134,14 +141,17 @@ fn the_free_twist_has_the_clamped_free_shaft_frequencies() {
         .map(|k| (2 * k - 1) as f64 * PI / 2.0 * shaft_rate(&p))
         .collect();
     let err = relative(&got, &exact);
-    println!("phi, fixed-free, 4 modes: ω = {got:?}, rel. errors {:?}", show(&err));
+    println!(
+        "phi, fixed-free, 4 modes: ω = {got:?}, rel. errors {:?}",
+        show(&err)
+    );
     for (k, e) in err.iter().enumerate() {
         assert!(e.abs() <= 1e-9, "mode {}: {e:e}", k + 1);
     }
 }
 
-/// Measured: worst of the four 2e-14 with the tip-loaded shaft modes, for the spec's I1C
-/// (ρI_pL/I = 0.45) and a tenth of it; the unloaded modes miss by up to 1e-2.
+/// Measured: worst of the four 1.4e-15 with the tip-loaded shaft modes, for the spec's I1C
+/// (ρI_pL/I = 0.45) and a tenth of it (4.5); the unloaded shaft modes miss by 3e-3 to 6e-2.
 #[test]
 fn the_twist_with_the_payload_inertia_has_the_tip_inertia_frequencies() {
     for i1c in [1.0e-5, 1.0e-6] {
@@ -170,70 +180,115 @@ fn the_twist_with_the_payload_inertia_has_the_tip_inertia_frequencies() {
 }
 
 /// A symmetric section (Iy = Iz): v and w vibrate as in the arm without torsion (the
-/// Rayleigh arm, the same spec less φ), to round-off. Measured 1e-15.
+/// Rayleigh arm, the same spec less φ), to round-off. Measured 4.5e-16.
 #[test]
 fn bending_of_a_symmetric_section_is_the_arm_without_torsion() {
     let p = params(&[]);
     assert_eq!(value(&p, "Iy"), value(&p, "Iz"));
     let torsion = Torsion4::new(&p, Basis::Eigenfunctions).expect("builds");
     let lin = at_rest(&torsion);
+    // The Rayleigh arm's own defaults, with every parameter the two share taken from the
+    // torsion arm (its internal damping is off in both linearizations).
     let rdesc = RayleighArm4::description();
+    let tdesc = Torsion4::description();
     let rp: Vec<f64> = rdesc
         .parameters
         .iter()
-        .map(|q| value(&p, q.name))
+        .map(|q| tdesc.parameter_index(q.name).map_or(q.default, |k| p[k]))
         .collect();
     let rayleigh = RayleighArm4::new(&rp, Basis::Eigenfunctions).expect("builds");
-    let rlin = at_rest(&rayleigh);
+    let rlin = workspace_tests::linearize_at_rest(
+        &rayleigh,
+        &["gravity", "base_damping", "internal_damping"],
+        vec![0, 1],
+    );
     for field in ["v", "w"] {
         let got = field_frequencies(&torsion, &lin, field);
         let want = field_frequencies(&rayleigh, &rlin, field);
         let err = relative(&got, &want);
-        println!("{field}: ω = {got:?}, against the arm without torsion {:?}", show(&err));
+        println!(
+            "{field}: ω = {got:?}, against the arm without torsion {:?}",
+            show(&err)
+        );
         for e in err {
             assert!(e.abs() <= 1e-12, "{field}: {e:e}");
         }
     }
 }
 
-/// The scene (θ and d held, gravity off) with v and w started deflected: on a
-/// symmetric section the twist stays zero (no spurious coupling), on an unsymmetric one
-/// (Iz = 2 Iy) bending drives it; the energy balance closes in both.
-#[test]
-fn an_unsymmetric_section_couples_bending_into_twist_in_a_run() {
+/// Runs scenes/torsion.toml (θ and d held, gravity off) with `iz` for Iz and the initial
+/// w modal amplitudes `w0`: the φ_tip and v_tip histories and the energy balance error.
+fn run(iz: f64, w0: &str) -> (Vec<f64>, Vec<f64>, f64) {
     model_runtime::registry::install(models::MODELS);
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/torsion.toml");
     let text = std::fs::read_to_string(&path).expect("scene");
-    let dir = std::env::temp_dir().join(format!("torsion-run-{}", std::process::id()));
-    let mut peaks = Vec::new();
-    for iz in ["8.33e-10", "1.666e-9"] {
-        let edited = text.replace("Iz = 8.33e-10", &format!("Iz = {iz}"));
-        let mut s = driver::parse(&edited, &path.display().to_string())
-            .unwrap_or_else(|e| panic!("{}", e.render()));
-        s.output.dir = dir.join(iz);
-        s.output.plots = false;
-        let r = driver::run_scene(&s, &RunOptions::default()).expect("runs");
-        assert_eq!(r.summary.status, RunStatus::Completed);
-        let csv = std::fs::read_to_string(r.dir.join("timeseries.csv")).expect("csv");
-        let mut lines = csv.lines();
-        let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-        let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
-        let (phi, v) = (col("phi_tip"), col("v_tip"));
-        let rows: Vec<Vec<f64>> = lines
-            .map(|l| l.split(',').map(|x| x.parse().expect("number")).collect())
-            .collect();
-        let peak = |j: usize| rows.iter().map(|r| r[j].abs()).fold(0.0, f64::max);
-        let balance = r.summary.energy_balance_error;
-        println!(
-            "Iz = {iz}: max |phi_tip| {:.3e} rad, max |v_tip| {:.3e} m, energy balance error {balance:.2e}",
-            peak(phi),
-            peak(v)
-        );
-        assert!(balance < 1e-6, "Iz = {iz}: energy balance {balance:e}");
-        peaks.push((peak(phi), peak(v)));
-    }
+    assert_eq!(text.matches("Iz = 8.33e-10").count(), 1);
+    assert_eq!(text.matches("w = [0.01, 0, 0, 0]").count(), 1);
+    let edited = text
+        .replace("Iz = 8.33e-10", &format!("Iz = {iz:e}"))
+        .replace("w = [0.01, 0, 0, 0]", &format!("w = {w0}"));
+    let mut s = driver::parse(&edited, &path.display().to_string())
+        .unwrap_or_else(|e| panic!("{}", e.render()));
+    let dir = std::env::temp_dir().join(format!(
+        "torsion-run-{}-{iz:e}-{}",
+        std::process::id(),
+        w0.len()
+    ));
+    s.output.dir = dir.clone();
+    s.output.plots = false;
+    let r = driver::run_scene(&s, &RunOptions::default()).expect("runs");
+    assert_eq!(r.summary.status, RunStatus::Completed);
+    let csv = std::fs::read_to_string(r.dir.join("timeseries.csv")).expect("csv");
     let _ = std::fs::remove_dir_all(&dir);
-    let (sym, unsym) = (peaks[0], peaks[1]);
-    assert!(sym.0 <= 1e-12 * sym.1, "symmetric section twists: {sym:?}");
-    assert!(unsym.0 > 1e-6 * unsym.1, "unsymmetric section does not twist: {unsym:?}");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    let (phi, v) = (col("phi_tip"), col("v_tip"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().expect("number")).collect())
+        .collect();
+    (
+        rows.iter().map(|r| r[phi]).collect(),
+        rows.iter().map(|r| r[v]).collect(),
+        r.summary.energy_balance_error,
+    )
+}
+
+fn peak(x: &[f64]) -> f64 {
+    x.iter().map(|v| v.abs()).fold(0.0, f64::max)
+}
+
+/// The coupling in a run, on the whole histories. Bent in one plane only, the twist stays
+/// exactly zero whatever the section (no term drives φ from v alone). Bent in both, the
+/// twist responds: the section frame's twist rate is φ' + v''w', so the start carries
+/// torsional strain; and doubling Iz adds the section's own drive E(Iz − Iy)v''w'', which
+/// changes the twist history by a fraction of its size. The energy balance closes in
+/// every run (measured 5e-12 to 4e-11 at rtol 1e-9: with the hub held, the ordering's remainder is of
+/// order 3, products of the twist with the payload inertia).
+#[test]
+fn an_unsymmetric_section_couples_bending_into_twist_in_a_run() {
+    let square = 8.33e-10;
+    let (phi_v, _, e0) = run(2.0 * square, "[0, 0, 0, 0]");
+    assert_eq!(peak(&phi_v), 0.0, "v alone twists the section");
+    let (phi_sym, v_sym, e1) = run(square, "[0.01, 0, 0, 0]");
+    let (phi_uns, _, e2) = run(2.0 * square, "[0.01, 0, 0, 0]");
+    let change: Vec<f64> = phi_sym.iter().zip(&phi_uns).map(|(a, b)| a - b).collect();
+    println!(
+        "max |phi_tip|: square {:.3e} rad, Iz = 2 Iy {:.3e} rad, their difference {:.3e} rad (max |v_tip| {:.3e} m); energy balance errors {e0:.1e}, {e1:.1e}, {e2:.1e}",
+        peak(&phi_sym),
+        peak(&phi_uns),
+        peak(&change),
+        peak(&v_sym)
+    );
+    assert!(
+        peak(&phi_sym) > 1e-3 * peak(&v_sym),
+        "bending does not reach the twist"
+    );
+    assert!(
+        peak(&change) > 0.1 * peak(&phi_sym),
+        "Iz - Iy does not drive the twist"
+    );
+    for e in [e0, e1, e2] {
+        assert!(e < 1e-8, "energy balance {e:e}");
+    }
 }

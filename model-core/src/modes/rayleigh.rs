@@ -227,7 +227,10 @@ mod tests {
                 for d in 0..=4 {
                     let (a, b) = (r.eval(i, d, x).unwrap(), eb.eval(i, d, x).unwrap());
                     let size = (want[i] / l).powi(d as i32);
-                    assert!((a - b).abs() < 1e-10 * size, "mode {i} d{d} x {x}: {a} vs {b}");
+                    assert!(
+                        (a - b).abs() < 1e-10 * size,
+                        "mode {i} d{d} x {x}: {a} vs {b}"
+                    );
                 }
             }
         }
@@ -252,7 +255,10 @@ mod tests {
                 assert!(f(0, 0.0).abs() < 1e-12 && f(1, 0.0).abs() < 1e-12 * b / l);
                 assert!(f(2, l).abs() < 1e-10 * (b / l).powi(2), "s {s} mode {i}");
                 let shear = f(3, l) + a * f(1, l);
-                assert!(shear.abs() < 1e-10 * (b / l).powi(3), "s {s} mode {i}: {shear:e}");
+                assert!(
+                    shear.abs() < 1e-10 * (b / l).powi(3),
+                    "s {s} mode {i}: {shear:e}"
+                );
             }
         }
     }
@@ -278,7 +284,10 @@ mod tests {
                     let (mw, kw) = if i == j { (l, bi * l) } else { (0.0, 0.0) };
                     let mass = m0[(i, j)] + r2 * m1[(i, j)];
                     assert!((mass - mw).abs() < 1e-11, "s {s} ({i},{j}): {mass}");
-                    assert!((k2[(i, j)] - kw).abs() < 1e-10 * bi.max(1.0), "s {s} ({i},{j})");
+                    assert!(
+                        (k2[(i, j)] - kw).abs() < 1e-10 * bi.max(1.0),
+                        "s {s} ({i},{j})"
+                    );
                 }
             }
         }

@@ -174,7 +174,10 @@ mod tests {
                 let resid = b.cos() - mu * b * b.sin();
                 // The rounding of b itself: |f'(b)| ulp(b), f' ~ (1 + μ)(1 + b).
                 let scale = (1.0 + mu) * (1.0 + b) * b;
-                assert!(resid.abs() < 4.0 * f64::EPSILON * scale, "μ {mu} k {k}: {resid}");
+                assert!(
+                    resid.abs() < 4.0 * f64::EPSILON * scale,
+                    "μ {mu} k {k}: {resid}"
+                );
                 assert!(b > k as f64 * PI && b < k as f64 * PI + FRAC_PI_2);
             }
         }
@@ -184,7 +187,11 @@ mod tests {
         assert!(((b - b0) / (-mu * b0) - 1.0).abs() < 1e-5);
         let mu = 1e6;
         let r = shaft_tip_roots(mu, 3).unwrap();
-        assert!((r[0] * r[0] * (mu + 1.0 / 3.0) - 1.0).abs() < 1e-9, "{}", r[0]);
+        assert!(
+            (r[0] * r[0] * (mu + 1.0 / 3.0) - 1.0).abs() < 1e-9,
+            "{}",
+            r[0]
+        );
         assert!((r[1] - PI).abs() < 1e-5 && (r[2] - 2.0 * PI).abs() < 1e-5);
     }
 

@@ -30,9 +30,9 @@ impl FieldKind {
 /// The highest x-derivative of `field` in its own field equation (4 for bending, 2 for a
 /// twist or an axial field), or None if it has no equation or no derivative of itself.
 pub fn differential_order(dv: &Derivation, field: Sym) -> Option<u8> {
-    let eq = dv.equations.iter().find(|e| {
-        matches!(e.coord, Atom::Field { sym, dx: 0, at: Point::Var, .. } if sym == field)
-    })?;
+    let eq = dv.equations.iter().find(
+        |e| matches!(e.coord, Atom::Field { sym, dx: 0, at: Point::Var, .. } if sym == field),
+    )?;
     let mut top: Option<u8> = None;
     eq.total.any_atom(&mut |a| {
         if let Atom::Field {

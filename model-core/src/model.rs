@@ -1,7 +1,9 @@
 //! The interface every generated model implements, and what it tells the runtime about
 //! itself: coordinates, parameters, inputs and effects.
 
-use crate::modes::{AdmissibleFunctions, CantileverModes, ModesError, Polynomials, ShaftModes};
+use crate::modes::{
+    AdmissibleFunctions, CantileverModes, ModesError, Polynomials, RayleighModes, ShaftModes,
+};
 use thiserror::Error;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -271,6 +273,43 @@ impl Basis {
                 Box::new(Polynomials::starting_at(count, length, 1)?)
             }
         })
+    }
+}
+
+impl Basis {
+    /// [`Basis::build_field`] for a clamped beam that keeps its section's rotary inertia:
+    /// with no tip body, the eigenfunctions are the Rayleigh beam's (radius of gyration
+    /// `gyration` = r/L, see [`rotary_gyration`]), which carry its free-end shear condition
+    /// EI w''' + ρr²ω² w' = 0 that no Euler–Bernoulli mode has. With a tip body the
+    /// payload's modes are kept (no family has both); other kinds ignore `gyration`.
+    pub fn build_field_rotary(
+        self,
+        kind: FieldKind,
+        count: usize,
+        length: f64,
+        payload: TipPayload,
+        gyration: f64,
+    ) -> Result<Box<dyn AdmissibleFunctions + Send + Sync>, ModesError> {
+        match (self, kind) {
+            (Basis::Eigenfunctions, FieldKind::ClampedBeam)
+                if payload == TipPayload::NONE && gyration > 0.0 =>
+            {
+                Ok(Box::new(RayleighModes::new(count, length, gyration)?))
+            }
+            _ => self.build_field(kind, count, length, payload),
+        }
+    }
+}
+
+/// r/L from the coefficients of a field's mass form ρ∫φᵢφⱼ + ρr²∫φᵢ'φⱼ': 0 (the
+/// Euler–Bernoulli modes) when the ratio is not a finite positive number.
+pub fn rotary_gyration(density: f64, rotary: f64, length: f64) -> f64 {
+    let r2 = rotary / density;
+    let s = r2.sqrt() / length;
+    if r2 > 0.0 && s.is_finite() {
+        s
+    } else {
+        0.0
     }
 }
 

@@ -211,6 +211,38 @@ impl InterpretedModel {
         })
     }
 
+    /// The same model on each field's own eigenfunctions for the parameters it was built
+    /// with: shaft modes for second-order fields, and for a clamped beam those of its tip
+    /// body, or of the Rayleigh beam when the field's mass form has the section's rotary
+    /// inertia ∫φᵢ'φⱼ' (read off the discretized equations, as the tip body is).
+    pub fn on_own_eigenfunctions(mut self) -> Result<Self, ModelError> {
+        use model_gen::codegen::interpret::{mass_form_values, rotary_values};
+        let length = self.desc.length_parameter.map_or(1.0, |k| self.params[k]);
+        let forms = mass_form_values(&self.lay, &self.params);
+        let rotary = rotary_values(&self.lay, &self.params);
+        let mut bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = Vec::new();
+        for (k, (_, _, n)) in self.lay.fields.iter().enumerate() {
+            let [rho, m, j] = forms[k];
+            let payload = TipPayload::from_mass_form(rho, m, j, length);
+            let gyration =
+                model_runtime::model::rotary_gyration(rotary[k][0], rotary[k][1], length);
+            bases.push(Basis::Eigenfunctions.build_field_rotary(
+                field_kind(self.lay.kinds[k]),
+                *n,
+                length,
+                payload,
+                gyration,
+            )?);
+        }
+        let refs: Vec<&dyn AdmissibleFunctions> = bases
+            .iter()
+            .map(|b| b.as_ref() as &dyn AdmissibleFunctions)
+            .collect();
+        let specs: Vec<TableSpec> = self.lay.tables.iter().map(table_spec).collect();
+        self.tables = compute_tables(&specs, &refs)?;
+        Ok(self)
+    }
+
     /// The mass matrix, row-major, effects in `on`.
     pub fn mass_matrix(&self, q: &[f64], on: u64) -> Vec<f64> {
         interpret_mass(&self.lay, &self.params, &self.tables, &self.model, q, on)

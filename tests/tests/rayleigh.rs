@@ -10,7 +10,8 @@
 //! w''(L) = 0 and w'''(L) + a w'(L) = 0 give a determinant, divided by cosh p by hand so
 //! that nothing overflows, scanned in b = kL and refined by bisection.
 //! The model: the interpreted spec (model-preview) linearized with θ and d held, gravity,
-//! damping and the payload off, hub-fixed Ritz on the default basis.
+//! damping and the payload off, hub-fixed Ritz on the Euler–Bernoulli modes, polynomials,
+//! and each field's own eigenfunctions (the Rayleigh beam's).
 
 use model_runtime::linearize::symmetric_frequencies;
 use model_runtime::model::Basis;
@@ -74,8 +75,16 @@ fn the_exact_equation_reduces_to_the_cantilever() {
     }
 }
 
+/// The basis a Ritz run uses: a family for every field, or each field's own
+/// eigenfunctions as the spec's mass form gives them (the Rayleigh beam's here).
+#[derive(Clone, Copy, Debug)]
+enum Family {
+    All(Basis),
+    Own,
+}
+
 /// b = kL of the v block at 6 modes for radius of gyration r = s L.
-fn ritz_roots(s: f64, basis: Basis) -> Vec<f64> {
+fn ritz_roots(s: f64, family: Family) -> Vec<f64> {
     let desc = Arm6::description();
     let index = |name: &str| desc.parameter_index(name).expect(name);
     let mut p = desc.defaults();
@@ -86,13 +95,20 @@ fn ritz_roots(s: f64, basis: Basis) -> Vec<f64> {
     let second = s * s * l * l * a;
     p[index("Iy")] = second;
     p[index("Iz")] = second;
-    let model = InterpretedModel::new(
+    let basis = match family {
+        Family::All(b) => b,
+        Family::Own => Basis::Eigenfunctions,
+    };
+    let mut model = InterpretedModel::new(
         &spec_source("rayleigh_arm.kane"),
         &[("v", 6), ("w", 6)],
         desc.clone(),
         &p,
         basis,
     );
+    if let Family::Own = family {
+        model = model.on_own_eigenfunctions().expect("own eigenfunctions");
+    }
     let lin = workspace_tests::linearize_at_rest(
         &model,
         &["gravity", "base_damping", "internal_damping"],
@@ -109,40 +125,52 @@ fn ritz_roots(s: f64, basis: Basis) -> Vec<f64> {
         .collect()
 }
 
-/// Measured at 6 modes (relative error of b₁, b₂, b₃): slender 1.2e-13, 5.3e-11, 9.1e-10
-/// (default basis); stubby 1.3e-7, 4.6e-5, 4.4e-4 (default basis: the Euler–Bernoulli
-/// modes lack the Rayleigh shear condition, so they converge algebraically) and 2.9e-11,
-/// 5.1e-6, 1.6e-4 (polynomials), against a rotary-inertia shift of 1.1e-2 to 1.3e-1.
-/// The bounds leave an order of margin; each is far below the shift it checks.
+/// Why the stubby section missed 1e-6 on the Euler–Bernoulli modes, and the fix. Every
+/// Euler–Bernoulli mode has w'''(L) = 0, while the Rayleigh beam's free end has
+/// EI w'''(L) = −ρr²ω² w'(L) ≠ 0: the weak form imposes it only in the limit, so Ritz
+/// converges algebraically (the model's equations are right: a basis that has the
+/// condition is exact). On each field's own eigenfunctions, the Rayleigh beam's with the
+/// r/L the discretized mass form gives (`on_own_eigenfunctions`), all six frequencies
+/// match.
+///
+/// Measured at 6 modes (relative error of b₁, b₂, b₃): Euler–Bernoulli modes, slender
+/// 1.2e-13, 5.3e-11, 9.1e-10, stubby 1.3e-7, 4.6e-5, 4.4e-4; polynomials, stubby 2.9e-11,
+/// 5.1e-6, 1.6e-4; own eigenfunctions ≤ 1.4e-15 on all six for both sections; against a
+/// rotary-inertia shift of 1.1e-2 to 1.3e-1 (stubby). The bounds leave an order of
+/// margin; each is far below the shift it checks.
 #[test]
 fn rayleigh_arm_frequencies_match_the_exact_equation() {
+    let eb = Family::All(Basis::Eigenfunctions);
     // The paper's strip (r/L = 2.9e-3) and a stubby section (r/L = 0.1).
-    for (s, basis, tol) in [
-        (2.886e-3, Basis::Eigenfunctions, [1e-9, 1e-9, 1e-8]),
-        (0.1, Basis::Eigenfunctions, [1e-6, 5e-4, 5e-3]),
-        (0.1, Basis::Polynomials, [1e-9, 5e-5, 2e-3]),
+    for (s, family, tol) in [
+        (2.886e-3, eb, vec![1e-9, 1e-9, 1e-8]),
+        (0.1, eb, vec![1e-6, 5e-4, 5e-3]),
+        (0.1, Family::All(Basis::Polynomials), vec![1e-9, 5e-5, 2e-3]),
+        (2.886e-3, Family::Own, vec![1e-6; 6]),
+        (0.1, Family::Own, vec![1e-6; 6]),
     ] {
-        let exact = exact_roots(s, 3);
-        let bare = exact_roots(0.0, 3);
-        let got = ritz_roots(s, basis);
-        let err: Vec<f64> = (0..3).map(|k| (got[k] - exact[k]) / exact[k]).collect();
-        let shift: Vec<f64> = (0..3).map(|k| (exact[k] - bare[k]) / bare[k]).collect();
+        let n = tol.len();
+        let exact = exact_roots(s, n);
+        let bare = exact_roots(0.0, n);
+        let got = ritz_roots(s, family);
+        let err: Vec<f64> = (0..n).map(|k| (got[k] - exact[k]) / exact[k]).collect();
+        let shift: Vec<f64> = (0..n).map(|k| (exact[k] - bare[k]) / bare[k]).collect();
         let show = |v: &[f64]| v.iter().map(|x| format!("{x:.2e}")).collect::<Vec<_>>();
         println!(
-            "r/L = {s}, {basis:?}, 6 modes: b = {:?}, rel. errors {:?}, rotary inertia moves b by {:?}",
-            &got[..3],
+            "r/L = {s}, {family:?}, 6 modes: b = {:?}, rel. errors {:?}, rotary inertia moves b by {:?}",
+            &got[..n],
             show(&err),
             show(&shift)
         );
-        for k in 0..3 {
+        for k in 0..n {
             // Ritz bounds from above, and close to the Rayleigh beam, not Euler–Bernoulli.
             assert!(
                 err[k] > -1e-9 && err[k] <= tol[k],
-                "r/L = {s}, {basis:?}, mode {}: {:e}",
+                "r/L = {s}, {family:?}, mode {}: {:e}",
                 k + 1,
                 err[k]
             );
-            assert!(err[k] < 0.1 * shift[k].abs());
+            assert!(err[k].abs() < 0.1 * shift[k].abs());
         }
     }
 }

@@ -199,3 +199,13 @@ pub fn mass_form_values(lay: &Layout, p: &[f64]) -> Vec<[f64; 3]> {
         .map(|f| [value(&f.density), value(&f.tip_mass), value(&f.tip_inertia)])
         .collect()
 }
+
+/// Per field, [density, the section's rotary inertia per length] at parameter values `p`:
+/// the Rayleigh-beam modes' radius of gyration is √(rotary/density).
+pub fn rotary_values(lay: &Layout, p: &[f64]) -> Vec<[f64; 2]> {
+    let value = |e: &crate::algebra::expr::Expr| eval_coef(lay, e, p);
+    lay.mass_forms
+        .iter()
+        .map(|f| [value(&f.density), value(&f.rotary)])
+        .collect()
+}

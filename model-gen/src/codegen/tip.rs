@@ -18,6 +18,8 @@ pub struct MassForm {
     pub tip_mass: Expr,
     /// Of ddot(q_j) φᵢ'(L)φⱼ'(L): the tip rotary inertia about the axis the slope turns.
     pub tip_inertia: Expr,
+    /// Of ddot(q_j) ∫φᵢ'φⱼ': the section's rotary inertia per length (a Rayleigh beam).
+    pub rotary: Expr,
 }
 
 /// The mass form of `field` in the modal model (its effect variants summed).
@@ -45,6 +47,8 @@ pub fn mass_form(mm: &ModalModel, field: Sym) -> MassForm {
             &mut form.tip_mass
         } else if table == [tip(0, 1), tip(1, 1)] {
             &mut form.tip_inertia
+        } else if table == [TableFactor::Integral(vec![mode(0, 1), mode(1, 1)])] {
+            &mut form.rotary
         } else {
             continue;
         };

@@ -277,6 +277,24 @@ impl Basis {
 }
 
 impl Basis {
+    /// What a generated model's `new` builds for a field: a second-order field's shaft
+    /// modes carry its tip inertia (Ritz is then exact for the loaded shaft), a beam gets
+    /// the bare cantilever's (whether it gets its payload's by default is issue 11's
+    /// decision: the payload then also shapes the basis when an effect switches it off).
+    pub fn build_in_model(
+        self,
+        kind: FieldKind,
+        count: usize,
+        length: f64,
+        payload: TipPayload,
+    ) -> Result<Box<dyn AdmissibleFunctions + Send + Sync>, ModesError> {
+        let payload = match kind {
+            FieldKind::FixedShaft => payload,
+            FieldKind::ClampedBeam | FieldKind::PinnedBeam => TipPayload::NONE,
+        };
+        self.build_field(kind, count, length, payload)
+    }
+
     /// [`Basis::build_field`] for a clamped beam that keeps its section's rotary inertia:
     /// with no tip body, the eigenfunctions are the Rayleigh beam's (radius of gyration
     /// `gyration` = r/L, see [`rotary_gyration`]), which carry its free-end shear condition

@@ -71,17 +71,44 @@ pub fn modal_tables(lay: &Layout, length: f64, basis: Basis) -> Vec<Vec<f64>> {
     try_modal_tables(lay, length, basis).unwrap_or_else(|e| panic!("modal tables: {e}"))
 }
 
-/// [`modal_tables`], with the basis or quadrature failure as an error.
+/// [`modal_tables`], with the basis or quadrature failure as an error. No tip body
+/// enters the bases (see [`try_modal_tables_for`]).
 pub fn try_modal_tables(
     lay: &Layout,
     length: f64,
     basis: Basis,
 ) -> Result<Vec<Vec<f64>>, ModelError> {
+    let none = vec![TipPayload::NONE; lay.fields.len()];
+    tables_on(lay, length, basis, &none)
+}
+
+/// The tables a generated model's `new` computes at parameter values `p` (layout
+/// order): each field's basis from its kind and, for a second-order field, its tip body.
+pub fn try_modal_tables_for(
+    lay: &Layout,
+    length: f64,
+    basis: Basis,
+    p: &[f64],
+) -> Result<Vec<Vec<f64>>, ModelError> {
+    let payloads: Vec<TipPayload> = model_gen::codegen::interpret::mass_form_values(lay, p)
+        .into_iter()
+        .map(|[rho, m, j]| TipPayload::from_mass_form(rho, m, j, length))
+        .collect();
+    tables_on(lay, length, basis, &payloads)
+}
+
+fn tables_on(
+    lay: &Layout,
+    length: f64,
+    basis: Basis,
+    payloads: &[TipPayload],
+) -> Result<Vec<Vec<f64>>, ModelError> {
     let bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = lay
         .fields
         .iter()
         .zip(&lay.kinds)
-        .map(|((_, _, n), k)| basis.build_field(field_kind(*k), *n, length, TipPayload::NONE))
+        .zip(payloads)
+        .map(|(((_, _, n), k), t)| basis.build_in_model(field_kind(*k), *n, length, *t))
         .collect::<Result<_, _>>()?;
     let refs: Vec<&dyn AdmissibleFunctions> = bases
         .iter()
@@ -159,7 +186,8 @@ impl InterpretedModel {
         }
         // A model without a domain has no modal tables; the length only scales the bases.
         let length = desc.length_parameter.map_or(1.0, |k| params[k]);
-        let tables = try_modal_tables(&lay, length, basis).map_err(|e| e.to_string())?;
+        let tables =
+            try_modal_tables_for(&lay, length, basis, params).map_err(|e| e.to_string())?;
         let is_static = |t: &model_gen::codegen::layout::LaidTerm| {
             t.accel.is_none()
                 && t.time.iter().all(|f| {

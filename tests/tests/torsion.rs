@@ -99,18 +99,17 @@ fn tip_inertia_roots(c: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// The model on bases built for each field's tip body (`tip_payloads`), the twist's
-/// shaft modes then carrying the payload's I1C.
-fn with_tip_bases(p: &[f64]) -> Torsion4 {
+/// The model with the twist on the shaft modes of no tip body: admissible for the
+/// loaded shaft, but not its modes (the contrast to the default, which carries I1C).
+fn on_unloaded_shaft_modes(p: &[f64]) -> Torsion4 {
     let l = value(p, "L");
-    let payloads = Torsion4::tip_payloads(p).expect("payloads");
+    let none = model_runtime::model::TipPayload::NONE;
     let bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = Torsion4::MODES
         .iter()
         .zip(Torsion4::FIELD_KINDS)
-        .zip(payloads)
-        .map(|((n, kind), t)| {
+        .map(|(n, kind)| {
             Basis::Eigenfunctions
-                .build_field(*kind, *n, l, t)
+                .build_field(*kind, *n, l, none)
                 .expect("basis")
         })
         .collect();
@@ -150,7 +149,7 @@ fn the_free_twist_has_the_clamped_free_shaft_frequencies() {
     }
 }
 
-/// Measured: worst of the four 1.4e-15 with the tip-loaded shaft modes, for the spec's I1C
+/// Measured: worst of the four 1.1e-15 on the default (tip-loaded) shaft modes, for the spec's I1C
 /// (ρI_pL/I = 0.45) and a tenth of it (4.5); the unloaded shaft modes miss by 3e-3 to 6e-2.
 #[test]
 fn the_twist_with_the_payload_inertia_has_the_tip_inertia_frequencies() {
@@ -162,11 +161,12 @@ fn the_twist_with_the_payload_inertia_has_the_tip_inertia_frequencies() {
             .iter()
             .map(|b| b * shaft_rate(&p))
             .collect();
-        let model = with_tip_bases(&p);
+        // The default build: the twist's basis carries its tip inertia (`tip_payloads`).
+        let model = Torsion4::new(&p, Basis::Eigenfunctions).expect("builds");
         let lin = at_rest(&model);
         let got = field_frequencies(&model, &lin, "phi");
         let err = relative(&got, &exact);
-        let bare = Torsion4::new(&p, Basis::Eigenfunctions).expect("builds");
+        let bare = on_unloaded_shaft_modes(&p);
         let bare_err = relative(&field_frequencies(&bare, &at_rest(&bare), "phi"), &exact);
         println!(
             "phi with I1C = {i1c} (ρI_pL/I = {c:.3}): rel. errors {:?}; on the unloaded shaft modes {:?}",
@@ -263,7 +263,7 @@ fn peak(x: &[f64]) -> f64 {
 /// twist responds: the section frame's twist rate is φ' + v''w', so the start carries
 /// torsional strain; and doubling Iz adds the section's own drive E(Iz − Iy)v''w'', which
 /// changes the twist history by a fraction of its size. The energy balance closes in
-/// every run (measured 5e-12 to 4e-11 at rtol 1e-9: with the hub held, the ordering's remainder is of
+/// every run (measured 7e-12 to 5e-11 at rtol 1e-9: with the hub held, the ordering's remainder is of
 /// order 3, products of the twist with the payload inertia).
 #[test]
 fn an_unsymmetric_section_couples_bending_into_twist_in_a_run() {

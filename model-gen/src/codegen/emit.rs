@@ -880,8 +880,9 @@ impl {name} {{
         desc.validate(p)?;
         let length = {length_code};
         let mut bases = Vec::new();
-        for (n, kind) in Self::MODES.iter().zip(Self::FIELD_KINDS) {{
-            bases.push(basis.build_field(*kind, *n, length, {rt}::model::TipPayload::NONE)?);
+        let payloads = Self::tip_payloads(p)?;
+        for ((n, kind), payload) in Self::MODES.iter().zip(Self::FIELD_KINDS).zip(payloads) {{
+            bases.push(basis.build_in_model(*kind, *n, length, payload)?);
         }}
         let refs: Vec<&dyn {rt}::modes::AdmissibleFunctions> = bases.iter().map(|b| b.as_ref() as &dyn {rt}::modes::AdmissibleFunctions).collect();
         let tb = {rt}::modal::compute_tables(&Self::table_specs(), &refs)?;

@@ -624,4 +624,50 @@ mod basis_tests {
         let poly = Basis::Polynomials.build_for(3, l, payload).unwrap();
         assert_eq!(poly.eval(2, 0, 0.5).unwrap(), 0.5f64.powi(4));
     }
+
+    /// The family follows the field's kind: shaft modes (with the tip inertia when
+    /// `build_in_model` passes it) for a fixed second-order field, polynomials from x for
+    /// it and for a pinned beam, the Rayleigh beam's modes when a clamped beam has rotary
+    /// inertia and no tip body.
+    #[test]
+    fn the_basis_follows_the_field_kind() {
+        let l = 1.5;
+        let tip = TipPayload {
+            mass_ratio: 0.5,
+            inertia_ratio: 0.01,
+        };
+        let shaft = Basis::Eigenfunctions
+            .build_in_model(FieldKind::FixedShaft, 3, l, tip)
+            .unwrap();
+        assert_eq!(shaft.name(), "fixed shaft modes with a tip inertia");
+        // sin(bx/L) with cos b = μ b sin b: φ'(L) = μ L β² φ(L).
+        let b = crate::modes::shaft_tip_roots(0.5, 1).unwrap()[0];
+        let (t, dt) = (shaft.eval(0, 0, l).unwrap(), shaft.eval(0, 1, l).unwrap());
+        assert!((dt - 0.5 * l * (b / l).powi(2) * t).abs() < 1e-12);
+        let beam = Basis::Eigenfunctions
+            .build_in_model(FieldKind::ClampedBeam, 3, l, tip)
+            .unwrap();
+        assert!(
+            beam.eval(0, 3, l).unwrap().abs() < 1e-9,
+            "a beam is built bare"
+        );
+        for kind in [FieldKind::FixedShaft, FieldKind::PinnedBeam] {
+            let p = Basis::Polynomials.build_field(kind, 2, l, tip).unwrap();
+            assert!(
+                (p.eval(0, 1, 0.0).unwrap() - 1.0 / l).abs() < 1e-15,
+                "x/L first"
+            );
+        }
+        let r = Basis::Eigenfunctions
+            .build_field_rotary(FieldKind::ClampedBeam, 3, l, TipPayload::NONE, 0.1)
+            .unwrap();
+        assert_eq!(r.name(), "clamped-free Rayleigh beam modes");
+        let loaded = Basis::Eigenfunctions
+            .build_field_rotary(FieldKind::ClampedBeam, 3, l, tip, 0.1)
+            .unwrap();
+        assert_ne!(loaded.name(), r.name());
+        assert!((rotary_gyration(-2.0, -2.0 * 0.09 * l * l, l) - 0.3).abs() < 1e-15);
+        assert_eq!(rotary_gyration(2.0, 0.0, l), 0.0);
+        assert_eq!(rotary_gyration(0.0, 1.0, l), 0.0);
+    }
 }

@@ -64,26 +64,20 @@ pub fn field_kind(dv: &Derivation, field: Sym) -> Result<FieldKind, Diagnostic> 
     let name = &info.name;
     let order = differential_order(dv, field);
     let at = support_span.unwrap_or(info.span);
-    let stated = |conds: &str, n: usize| {
-        format!(
-            "the support states {n} condition{} at x = 0 ({conds})",
-            if n == 1 { "" } else { "s" }
-        )
-    };
     let fourth = format!("`clamped` ({name} = {name}' = 0) or `pinned` ({name} = {name}'' = 0)");
     match (order, support) {
         (Some(4) | None, Support::Clamped) => Ok(FieldKind::ClampedBeam),
         (Some(4) | None, Support::Pinned) => Ok(FieldKind::PinnedBeam),
         (Some(2) | None, Support::Fixed) => Ok(FieldKind::FixedShaft),
         (Some(2), Support::Clamped | Support::Pinned) => {
-            let conds = if support == Support::Clamped {
-                format!("{name} = {name}' = 0")
+            let (word, conds) = if support == Support::Clamped {
+                ("clamped", format!("{name} = {name}' = 0"))
             } else {
-                format!("{name} = {name}'' = 0")
+                ("pinned", format!("{name} = {name}'' = 0"))
             };
             Err(Diagnostic::error(
                 at,
-                format!("`{name}` is a second-order field (its field equation holds {name}'' at most): it takes one condition at x = 0, but {}", stated(&conds, 2)),
+                format!("`{name}` is a second-order field (its field equation holds {name}'' at most): it takes one condition at x = 0, and `{word}` states two ({conds})"),
             )
             .label("too many conditions for a second-order field")
             .help(format!("write `fixed` ({name} = 0); {name}' at 0 is left free by the field equation")))
@@ -91,8 +85,7 @@ pub fn field_kind(dv: &Derivation, field: Sym) -> Result<FieldKind, Diagnostic> 
         (Some(4), Support::Fixed) => Err(Diagnostic::error(
             at,
             format!(
-                "`{name}` is a fourth-order field (its field equation holds {name}''''): it takes two conditions at x = 0, but {}",
-                stated(&format!("{name} = 0"), 1)
+                "`{name}` is a fourth-order field (its field equation holds {name}''''): it takes two conditions at x = 0, and `fixed` states one ({name} = 0)"
             ),
         )
         .label("too few conditions for a fourth-order field")
@@ -102,7 +95,7 @@ pub fn field_kind(dv: &Derivation, field: Sym) -> Result<FieldKind, Diagnostic> 
             format!("`{name}` is a field of differential order {n}: bases exist for second-order (twist, axial) and fourth-order (bending) fields"),
         )
         .label("no admissible-function family for this order")),
-        // Free at the root: integration by parts has refused it already; kept total.
+        // Free at the root (rigid-body modes): no family here.
         _ => Err(Diagnostic::error(
             at,
             format!("`{name}` has no support at x = 0: the assumed-modes bases need the root fixed"),

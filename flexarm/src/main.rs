@@ -35,6 +35,7 @@ const EXAMPLES: &[(&str, &str)] = &[
         include_str!("../../scenes/double_pendulum.toml"),
     ),
     ("rayleigh", include_str!("../../scenes/rayleigh.toml")),
+    ("torsion", include_str!("../../scenes/torsion.toml")),
 ];
 
 /// Simulate the models compiled from specs/ (`flexarm models` lists them).

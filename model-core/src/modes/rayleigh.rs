@@ -113,7 +113,7 @@ impl Mode {
     fn eval(&self, k: usize, xi: f64) -> f64 {
         let (p, q) = (self.p, self.q);
         let grow = self.a * p.powi(k as i32) * (-p * (1.0 - xi)).exp();
-        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+        let sign = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
         let decay = self.b * sign * p.powi(k as i32) * (-p * xi).exp();
         let (sn, cs) = (q * xi).sin_cos();
         // d^k cos, d^k sin of qξ over q^k.
@@ -221,15 +221,15 @@ mod tests {
         let want = cantilever_roots(8).unwrap();
         let r = RayleighModes::new(8, l, 0.0).unwrap();
         let eb = CantileverModes::new(8, l).unwrap();
-        for i in 0..8 {
-            assert!((r.roots()[i] - want[i]).abs() < 1e-13 * want[i], "{i}");
+        for (i, &b) in want.iter().enumerate() {
+            assert!((r.roots()[i] - b).abs() < 1e-13 * b, "{i}");
             for x in [0.1, 0.5, 0.9, 1.4] {
                 for d in 0..=4 {
-                    let (a, b) = (r.eval(i, d, x).unwrap(), eb.eval(i, d, x).unwrap());
-                    let size = (want[i] / l).powi(d as i32);
+                    let (got, want) = (r.eval(i, d, x).unwrap(), eb.eval(i, d, x).unwrap());
+                    let size = (b / l).powi(d as i32);
                     assert!(
-                        (a - b).abs() < 1e-10 * size,
-                        "mode {i} d{d} x {x}: {a} vs {b}"
+                        (got - want).abs() < 1e-10 * size,
+                        "mode {i} d{d} x {x}: {got} vs {want}"
                     );
                 }
             }

@@ -1,7 +1,9 @@
 //! The interface every generated model implements, and what it tells the runtime about
 //! itself: coordinates, parameters, inputs and effects.
 
-use crate::modes::{AdmissibleFunctions, CantileverModes, ModesError, Polynomials};
+use crate::modes::{
+    AdmissibleFunctions, CantileverModes, ModesError, Polynomials, RayleighModes, ShaftModes,
+};
 use thiserror::Error;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -232,6 +234,82 @@ impl Basis {
             )?),
             Basis::Polynomials => Box::new(Polynomials::new(count, length)?),
         })
+    }
+}
+
+/// What a field's admissible functions must be, as the engine read it off the spec: the
+/// field's differential order (from its stiffness) and its support at x = 0. The free
+/// end's conditions are natural, so the family only fixes the essential ones and, for the
+/// eigenfunction families, which operator's modes to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum FieldKind {
+    /// Fourth order, clamped (φ = φ' = 0 at 0): bending.
+    #[default]
+    ClampedBeam,
+    /// Fourth order, pinned (φ = 0, φ'' natural at 0): no eigenfunction family here yet,
+    /// polynomials from x on.
+    PinnedBeam,
+    /// Second order, fixed (φ = 0 at 0): twist, axial stretch, a string.
+    FixedShaft,
+}
+
+impl Basis {
+    /// The basis of a field of kind `kind` carrying `payload` at x = L. For a
+    /// second-order field the payload's `mass_ratio` is the tip inertia of its own form
+    /// (I/(ρI_p L) for a twist), and its `inertia_ratio` is unused.
+    pub fn build_field(
+        self,
+        kind: FieldKind,
+        count: usize,
+        length: f64,
+        payload: TipPayload,
+    ) -> Result<Box<dyn AdmissibleFunctions + Send + Sync>, ModesError> {
+        Ok(match (kind, self) {
+            (FieldKind::ClampedBeam, _) => self.build_for(count, length, payload)?,
+            (FieldKind::FixedShaft, Basis::Eigenfunctions) => {
+                Box::new(ShaftModes::with_tip(count, length, payload.mass_ratio)?)
+            }
+            (FieldKind::FixedShaft | FieldKind::PinnedBeam, _) => {
+                Box::new(Polynomials::starting_at(count, length, 1)?)
+            }
+        })
+    }
+}
+
+impl Basis {
+    /// [`Basis::build_field`] for a clamped beam that keeps its section's rotary inertia:
+    /// with no tip body, the eigenfunctions are the Rayleigh beam's (radius of gyration
+    /// `gyration` = r/L, see [`rotary_gyration`]), which carry its free-end shear condition
+    /// EI w''' + ρr²ω² w' = 0 that no Euler–Bernoulli mode has. With a tip body the
+    /// payload's modes are kept (no family has both); other kinds ignore `gyration`.
+    pub fn build_field_rotary(
+        self,
+        kind: FieldKind,
+        count: usize,
+        length: f64,
+        payload: TipPayload,
+        gyration: f64,
+    ) -> Result<Box<dyn AdmissibleFunctions + Send + Sync>, ModesError> {
+        match (self, kind) {
+            (Basis::Eigenfunctions, FieldKind::ClampedBeam)
+                if payload == TipPayload::NONE && gyration > 0.0 =>
+            {
+                Ok(Box::new(RayleighModes::new(count, length, gyration)?))
+            }
+            _ => self.build_field(kind, count, length, payload),
+        }
+    }
+}
+
+/// r/L from the coefficients of a field's mass form ρ∫φᵢφⱼ + ρr²∫φᵢ'φⱼ': 0 (the
+/// Euler–Bernoulli modes) when the ratio is not a finite positive number.
+pub fn rotary_gyration(density: f64, rotary: f64, length: f64) -> f64 {
+    let r2 = rotary / density;
+    let s = r2.sqrt() / length;
+    if r2 > 0.0 && s.is_finite() {
+        s
+    } else {
+        0.0
     }
 }
 
@@ -568,5 +646,51 @@ mod basis_tests {
         // Polynomials ignore the payload.
         let poly = Basis::Polynomials.build_for(3, l, payload).unwrap();
         assert_eq!(poly.eval(2, 0, 0.5).unwrap(), 0.5f64.powi(4));
+    }
+
+    /// The family follows the field's kind: shaft modes (with the tip inertia) for a fixed
+    /// second-order field, the payload's eigenfunctions for a clamped beam, polynomials from x for
+    /// it and for a pinned beam, the Rayleigh beam's modes when a clamped beam has rotary
+    /// inertia and no tip body.
+    #[test]
+    fn the_basis_follows_the_field_kind() {
+        let l = 1.5;
+        let tip = TipPayload {
+            mass_ratio: 0.5,
+            inertia_ratio: 0.01,
+        };
+        let shaft = Basis::Eigenfunctions
+            .build_field(FieldKind::FixedShaft, 3, l, tip)
+            .unwrap();
+        assert_eq!(shaft.name(), "fixed shaft modes with a tip inertia");
+        // sin(bx/L) with cos b = μ b sin b: φ'(L) = μ L β² φ(L).
+        let b = crate::modes::shaft_tip_roots(0.5, 1).unwrap()[0];
+        let (t, dt) = (shaft.eval(0, 0, l).unwrap(), shaft.eval(0, 1, l).unwrap());
+        assert!((dt - 0.5 * l * (b / l).powi(2) * t).abs() < 1e-12);
+        let beam = Basis::Eigenfunctions
+            .build_field(FieldKind::ClampedBeam, 3, l, tip)
+            .unwrap();
+        let loaded = CantileverModes::with_payload(3, l, 0.5, 0.01).unwrap();
+        for x in [0.3, 1.0, l] {
+            assert_eq!(beam.eval(2, 3, x).unwrap(), loaded.eval(2, 3, x).unwrap());
+        }
+        for kind in [FieldKind::FixedShaft, FieldKind::PinnedBeam] {
+            let p = Basis::Polynomials.build_field(kind, 2, l, tip).unwrap();
+            assert!(
+                (p.eval(0, 1, 0.0).unwrap() - 1.0 / l).abs() < 1e-15,
+                "x/L first"
+            );
+        }
+        let r = Basis::Eigenfunctions
+            .build_field_rotary(FieldKind::ClampedBeam, 3, l, TipPayload::NONE, 0.1)
+            .unwrap();
+        assert_eq!(r.name(), "clamped-free Rayleigh beam modes");
+        let loaded = Basis::Eigenfunctions
+            .build_field_rotary(FieldKind::ClampedBeam, 3, l, tip, 0.1)
+            .unwrap();
+        assert_ne!(loaded.name(), r.name());
+        assert!((rotary_gyration(-2.0, -2.0 * 0.09 * l * l, l) - 0.3).abs() < 1e-15);
+        assert_eq!(rotary_gyration(2.0, 0.0, l), 0.0);
+        assert_eq!(rotary_gyration(0.0, 1.0, l), 0.0);
     }
 }

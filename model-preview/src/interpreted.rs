@@ -9,7 +9,9 @@ use model_gen::codegen::discretize::{Shape as GenShape, TableFactor, TimeFactor}
 use model_gen::codegen::interpret::{interpret_forces, interpret_mass, interpret_terms, State};
 use model_gen::codegen::layout::{layout, Layout, Variant};
 use model_runtime::modal::{compute_tables, Factor, Shape, TableSpec};
-use model_runtime::model::{Basis, Model, ModelDescription, ModelError, PrunedTerm, TipPayload};
+use model_runtime::model::{
+    Basis, FieldKind, Model, ModelDescription, ModelError, PrunedTerm, TipPayload,
+};
 use model_runtime::modes::AdmissibleFunctions;
 
 pub struct InterpretedModel {
@@ -66,6 +68,16 @@ pub fn table_spec(t: &model_gen::codegen::layout::TableSpec) -> TableSpec {
     }
 }
 
+/// The runtime's name for the engine's basis family.
+pub fn field_kind(k: model_gen::codegen::kind::FieldKind) -> FieldKind {
+    use model_gen::codegen::kind::FieldKind as K;
+    match k {
+        K::ClampedBeam => FieldKind::ClampedBeam,
+        K::PinnedBeam => FieldKind::PinnedBeam,
+        K::FixedShaft => FieldKind::FixedShaft,
+    }
+}
+
 /// Every modal table of a layout at parameters `p`, on `basis` with beam length
 /// `length`: what a generated model computes in its constructor.
 pub fn modal_tables(lay: &Layout, p: &[f64], length: f64, basis: Basis) -> Vec<Vec<f64>> {
@@ -80,7 +92,8 @@ pub fn field_payloads(lay: &Layout, p: &[f64], length: f64) -> Vec<TipPayload> {
         .collect()
 }
 
-/// [`modal_tables`], with the basis or quadrature failure as an error.
+/// [`modal_tables`], with the basis or quadrature failure as an error: each field's
+/// family from its kind, built for its tip body, as the generated `new` does.
 pub fn try_modal_tables(
     lay: &Layout,
     p: &[f64],
@@ -90,8 +103,9 @@ pub fn try_modal_tables(
     let bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = lay
         .fields
         .iter()
+        .zip(&lay.kinds)
         .zip(field_payloads(lay, p, length))
-        .map(|((_, _, n), payload)| basis.build_for(*n, length, payload))
+        .map(|(((_, _, n), k), t)| basis.build_field(field_kind(*k), *n, length, t))
         .collect::<Result<_, _>>()?;
     let refs: Vec<&dyn AdmissibleFunctions> = bases
         .iter()
@@ -234,7 +248,9 @@ impl InterpretedModel {
             // The same admissible functions as the kept terms, whatever the part's own
             // mass form would choose.
             lay.mass_forms = self.lay.mass_forms.clone();
-            let tables = try_modal_tables(&lay, length, self.basis).map_err(|e| e.to_string())?;
+            lay.kinds = self.lay.kinds.clone();
+            let tables = try_modal_tables(&lay, &self.params, length, self.basis)
+                .map_err(|e| e.to_string())?;
             let Some(row) = lay.terms.first().map(|t| t.row) else {
                 continue;
             };
@@ -252,6 +268,38 @@ impl InterpretedModel {
                 rows: start..start + count,
             });
         }
+        Ok(self)
+    }
+
+    /// The same model on each field's own eigenfunctions for the parameters it was built
+    /// with: shaft modes for second-order fields, and for a clamped beam those of its tip
+    /// body, or of the Rayleigh beam when the field's mass form has the section's rotary
+    /// inertia ∫φᵢ'φⱼ' (read off the discretized equations, as the tip body is).
+    pub fn on_own_eigenfunctions(mut self) -> Result<Self, ModelError> {
+        use model_gen::codegen::interpret::{mass_form_values, rotary_values};
+        let length = self.desc.length_parameter.map_or(1.0, |k| self.params[k]);
+        let forms = mass_form_values(&self.lay, &self.params);
+        let rotary = rotary_values(&self.lay, &self.params);
+        let mut bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = Vec::new();
+        for (k, (_, _, n)) in self.lay.fields.iter().enumerate() {
+            let [rho, m, j] = forms[k];
+            let payload = TipPayload::from_mass_form(rho, m, j, length);
+            let gyration =
+                model_runtime::model::rotary_gyration(rotary[k][0], rotary[k][1], length);
+            bases.push(Basis::Eigenfunctions.build_field_rotary(
+                field_kind(self.lay.kinds[k]),
+                *n,
+                length,
+                payload,
+                gyration,
+            )?);
+        }
+        let refs: Vec<&dyn AdmissibleFunctions> = bases
+            .iter()
+            .map(|b| b.as_ref() as &dyn AdmissibleFunctions)
+            .collect();
+        let specs: Vec<TableSpec> = self.lay.tables.iter().map(table_spec).collect();
+        self.tables = compute_tables(&specs, &refs)?;
         Ok(self)
     }
 

@@ -244,3 +244,13 @@ pub fn interpret_terms(
     }
     (value, magnitude)
 }
+
+/// Per field, [density, the section's rotary inertia per length] at parameter values `p`:
+/// the Rayleigh-beam modes' radius of gyration is √(rotary/density).
+pub fn rotary_values(lay: &Layout, p: &[f64]) -> Vec<[f64; 2]> {
+    let value = |e: &crate::algebra::expr::Expr| eval_coef(lay, e, p);
+    lay.mass_forms
+        .iter()
+        .map(|f| [value(&f.density), value(&f.rotary)])
+        .collect()
+}

@@ -1261,6 +1261,181 @@ fn nan_in_the_rhs_gives_an_error_naming_time_and_component_never_a_nan_result() 
     }
 }
 
+/// `y' = -y`, defined only for y ≥ 0: below, the right-hand side returns `bad`, as a
+/// model does outside the range its equations hold in. The exact solution e^{-t} never
+/// leaves that range; only trial stages of a step that is too long do.
+struct DecayOnHalfLine {
+    bad: f64,
+    outside: u64,
+}
+
+impl OdeSystem for DecayOnHalfLine {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SystemError> {
+        if y[0] < 0.0 {
+            self.outside += 1;
+            dy[0] = self.bad;
+        } else {
+            dy[0] = -y[0];
+        }
+        Ok(())
+    }
+}
+
+/// `q'' = -q`, defined only for |q| ≤ 1.5 (NaN beyond); q = cos t stays inside.
+struct OscillatorInABox {
+    outside: u64,
+}
+
+impl SecondOrderSystem for OscillatorInABox {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn mass(&mut self, _t: f64, _q: &[f64], m: &mut DMatrix<f64>) -> Result<(), SystemError> {
+        m[(0, 0)] = 1.0;
+        Ok(())
+    }
+    fn force(&mut self, _t: f64, q: &[f64], _v: &[f64], f: &mut [f64]) -> Result<(), SystemError> {
+        if q[0].abs() > 1.5 {
+            self.outside += 1;
+            f[0] = f64::NAN;
+        } else {
+            f[0] = -q[0];
+        }
+        Ok(())
+    }
+}
+
+/// Issue 15 regression: DOPRI5 once stopped on a non-finite *trial* stage. A first step
+/// of 10 s sends the stages of y' = -y below zero, where the right-hand side is NaN, -inf,
+/// or finite but so large that the next stage's state overflows (the state check of
+/// `Dopri5::stage`). Each such trial must be rejected and the step shrunk, and the whole
+/// sampled history must be the exact e^{-t}.
+#[test]
+fn dopri5_shrinks_a_step_whose_trial_stage_is_not_finite() {
+    for bad in [f64::NAN, f64::NEG_INFINITY, -f64::MAX] {
+        let opts = Options {
+            rtol: 1e-9,
+            atol: 1e-12,
+            initial_step: Some(10.0),
+            sample_interval: Some(0.05),
+            ..Options::default()
+        };
+        let mut integ = Integrator::new(Method::Dopri5, opts).unwrap();
+        let mut sys = DecayOnHalfLine { bad, outside: 0 };
+        let mut y = [1.0];
+        let mut worst: f64 = 0.0;
+        let mut samples = 0;
+        let out = integ
+            .integrate(&mut sys, 0.0, &mut y, 20.0, |t, y| {
+                assert!(y[0].is_finite(), "bad = {bad}: sample {} at t = {t}", y[0]);
+                worst = worst.max((y[0] - (-t).exp()).abs());
+                samples += 1;
+                Ok(Flow::Continue)
+            })
+            .unwrap_or_else(|e| panic!("bad = {bad}: {e}"));
+        println!(
+            "bad = {bad:e}: {} trial evaluations outside, {} rejected of {} steps, worst error {worst:.2e}",
+            sys.outside, out.stats.rejected_steps, out.stats.steps
+        );
+        assert_eq!(out.t, 20.0);
+        assert_eq!(samples, 401);
+        assert!(sys.outside >= 1, "bad = {bad}: no trial left the domain");
+        assert!(out.stats.rejected_steps >= 1, "bad = {bad}");
+        assert!(worst < 1e-8, "bad = {bad}: error {worst:e} against e^-t");
+        assert!((y[0] - (-20.0f64).exp()).abs() < 1e-11);
+    }
+
+    // The same through the second-order adapter: q'' = -q, q = cos t.
+    let opts = Options {
+        rtol: 1e-9,
+        atol: 1e-12,
+        initial_step: Some(10.0),
+        sample_interval: Some(0.05),
+        ..Options::default()
+    };
+    let mut integ = Integrator::new(Method::Dopri5, opts).unwrap();
+    let mut sys = OscillatorInABox { outside: 0 };
+    let (mut q, mut v) = ([1.0], [0.0]);
+    let mut worst: f64 = 0.0;
+    let out = integ
+        .integrate_second_order(&mut sys, 0.0, &mut q, &mut v, 10.0, |t, y| {
+            assert!(y.iter().all(|x| x.is_finite()), "t = {t}: {y:?}");
+            worst = worst
+                .max((y[0] - t.cos()).abs())
+                .max((y[1] + t.sin()).abs());
+            Ok(Flow::Continue)
+        })
+        .unwrap();
+    println!(
+        "oscillator: {} evaluations outside, {} rejected, worst error {worst:.2e}",
+        sys.outside, out.stats.rejected_steps
+    );
+    assert!(sys.outside >= 1 && out.stats.rejected_steps >= 1);
+    assert!(worst < 1e-7, "error {worst:e} against cos t");
+}
+
+/// When the solution itself reaches the region where the right-hand side is NaN (y' = 1
+/// from 0, NaN past y = 0.5), shrinking cannot help: the run ends with an error naming
+/// the time and the component, after the step has been shrunk to nothing, and no sample
+/// and no returned state is NaN.
+#[test]
+fn dopri5_fails_with_a_located_error_when_the_solution_enters_the_nan_region() {
+    struct RampIntoNan;
+    impl OdeSystem for RampIntoNan {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SystemError> {
+            dy[0] = if y[0] > 0.5 { f64::NAN } else { 1.0 };
+            Ok(())
+        }
+    }
+    let opts = Options {
+        sample_interval: Some(0.01),
+        ..Options::default()
+    };
+    let mut integ = Integrator::new(Method::Dopri5, opts).unwrap();
+    let mut y = [0.0];
+    let mut last = 0.0;
+    let err = integ
+        .integrate(&mut RampIntoNan, 0.0, &mut y, 1.0, |t, y| {
+            assert!(y[0].is_finite());
+            assert!((y[0] - t).abs() < 1e-12, "y = t while y <= 0.5");
+            last = t;
+            Ok(Flow::Continue)
+        })
+        .unwrap_err();
+    let msg = err.to_string();
+    println!("{msg}; {} rejected", integ.last_stats().rejected_steps);
+    match err {
+        IntegrateError::NonFinite {
+            t,
+            component,
+            quantity,
+        } => {
+            assert!((t - 0.5).abs() < 1e-9, "t = {t}");
+            assert_eq!(component, 0);
+            assert_eq!(quantity, Quantity::Derivative);
+        }
+        other => panic!("unexpected {other}"),
+    }
+    assert!(
+        msg.contains("non-finite") && msg.contains("component 0"),
+        "{msg}"
+    );
+    assert!(
+        y[0].is_finite() && (y[0] - 0.5).abs() < 1e-9,
+        "y = {}",
+        y[0]
+    );
+    assert!(last > 0.48 && last <= 0.5, "samples up to 0.5, last {last}");
+    // Shrunk by at most a factor 5 per rejection from about 0.1 down to 16 ε t.
+    assert!(integ.last_stats().rejected_steps >= 10);
+}
+
 #[test]
 fn invalid_input_is_rejected_with_a_clear_error() {
     let bad = [

@@ -38,7 +38,7 @@ fn killed_run_leaves_valid_csv_and_no_summary() {
         &scene,
         r#"
 model = "flexible_arm"
-modes = { v = 8, w = 8 }
+modes = { v = 4, w = 4 }
 duration = 1000.0
 [prescribed]
 d = "fixed"
@@ -172,33 +172,60 @@ fn cli_lists_scenes_prints_modes_and_writes_a_b() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+/// Issue 15: `flexarm scenes|models|modes|run > /dev/full` once panicked with "failed
+/// printing to stdout"; each ends with exit 1 and one message.
 #[test]
 fn stdout_errors_end_with_a_message_not_a_panic() {
     let bin = env!("CARGO_BIN_EXE_flexarm");
-    let full = std::fs::OpenOptions::new().write(true).open("/dev/full");
-    let Ok(full) = full else {
+    if std::fs::metadata("/dev/full").is_err() {
         eprintln!("no /dev/full here; skipped");
         return;
-    };
-    let out = Command::new(bin)
-        .arg("scenes")
-        .stdout(full)
-        .stderr(Stdio::piped())
-        .output()
-        .expect("flexarm runs");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(err.contains("cannot write to standard output"), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = tmp.path().join("short.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "model = \"rigid_double_pendulum\"\nduration = 0.01\n[initial]\ntheta1 = 0.5\n\
+             [output]\ndir = \"{}\"\nevery = 0.005\nplots = false\n",
+            tmp.path().join("out").display()
+        ),
+    )
+    .unwrap();
+    let spin = scenes_dir().join("spinup.toml");
+    let scene = scene.to_str().unwrap();
+    for args in [
+        vec!["scenes"],
+        vec!["models"],
+        vec!["modes", spin.to_str().unwrap()],
+        vec!["run", "--no-progress", scene],
+    ] {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = Command::new(bin)
+            .args(&args)
+            .stdout(full)
+            .stderr(Stdio::piped())
+            .output()
+            .expect("flexarm runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("cannot write to standard output"),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
 }
 
-#[test]
-fn sigint_finishes_the_step_and_leaves_a_whole_csv_and_an_interrupted_summary() {
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().to_path_buf();
-    // A long run: 10,000 s of the 2-mode arm under a bang-bang torque, sampled every 0.01 s.
+/// Starts a long run of the 4-mode arm (the variant every build compiles) (10,000 s under a bang-bang torque, sampled every
+/// 0.01 s) in `dir` and waits until it has written rows, so that its signal handler is
+/// installed.
+fn start_long_run(dir: &Path) -> std::process::Child {
     let text = format!(
-        "model = \"flexible_arm\"\nmodes = {{ v = 2, w = 2 }}\nduration = 1e4\n\
+        "model = \"flexible_arm\"\nmodes = {{ v = 4, w = 4 }}\nduration = 1e4\n\
          [prescribed]\nd = \"fixed\"\n[inputs]\n\
          T = {{ kind = \"bang-bang\", amplitude = 0.5, t_start = 0.0, t_switch = 0.05, t_end = 0.1 }}\n\
          [solver]\nmethod = \"dopri5\"\n[output]\ndir = \"{}\"\nevery = 0.01\nplots = false\n",
@@ -222,25 +249,42 @@ fn sigint_finishes_the_step_and_leaves_a_whole_csv_and_an_interrupted_summary() 
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+    child
+}
+
+fn send(child: &std::process::Child, signal: &str) {
     let pid = child.id().to_string();
     assert!(Command::new("kill")
-        .args(["-INT", &pid])
+        .args([signal, &pid])
         .status()
         .unwrap()
         .success());
+}
+
+/// One `signal` to a running `flexarm run`: the step finishes, the CSV is whole and
+/// `summary.json` says `interrupted`, with the CSV's last time as its `t_end`.
+fn one_signal_leaves_a_whole_csv_and_an_interrupted_summary(signal: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().to_path_buf();
+    let child = start_long_run(&dir);
+    send(&child, signal);
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_ne!(out.status.code(), Some(0), "{err}");
-    assert!(err.contains("interrupted"), "{err}");
+    assert_ne!(out.status.code(), Some(0), "{signal}: {err}");
+    assert!(
+        out.status.code().is_some(),
+        "{signal} killed the process: {err}"
+    );
+    assert!(err.contains("interrupted"), "{signal}: {err}");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap())
             .expect("summary.json parses");
-    assert_eq!(summary["status"], "interrupted");
+    assert_eq!(summary["status"], "interrupted", "{signal}");
     let t_end = summary["t_end"].as_f64().unwrap();
     assert!(t_end > 0.0 && t_end < 1e4);
     // Every row whole: as many fields as the header, all numbers, times increasing, the
     // last one the summary's t_end.
-    let text = std::fs::read_to_string(&csv).unwrap();
+    let text = std::fs::read_to_string(dir.join("out/timeseries.csv")).unwrap();
     let mut lines = text.lines();
     let width = lines.next().unwrap().split(',').count();
     let mut last = f64::NEG_INFINITY;
@@ -254,4 +298,279 @@ fn sigint_finishes_the_step_and_leaves_a_whole_csv_and_an_interrupted_summary() 
     }
     assert!(rows as u64 == summary["samples"].as_u64().unwrap());
     assert_eq!(last, t_end);
+}
+
+#[test]
+fn sigint_finishes_the_step_and_leaves_a_whole_csv_and_an_interrupted_summary() {
+    one_signal_leaves_a_whole_csv_and_an_interrupted_summary("-INT");
+}
+
+/// Issue 15: SIGTERM (what `kill`, systemd and batch schedulers send) ends a run like
+/// Ctrl-C does.
+#[test]
+fn sigterm_ends_a_run_like_sigint() {
+    one_signal_leaves_a_whole_csv_and_an_interrupted_summary("-TERM");
+}
+
+/// Issue 15: a second Ctrl-C exits at once (code 130) instead of waiting for the step,
+/// and a run whose stderr is a pipe still reports progress. The run samples every 5000 s
+/// at a fixed step of 1e-4 s, so after the first interrupt the next sample, where the run
+/// would stop by itself, is 5e7 steps away; the second interrupt is sent as soon as the
+/// first has been acknowledged on stderr.
+#[test]
+fn a_second_sigint_exits_at_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let text = format!(
+        "model = \"flexible_arm\"\nmodes = {{ v = 4, w = 4 }}\nduration = 1e4\n\
+         [prescribed]\nd = \"fixed\"\ntheta = \"fixed\"\n[initial]\nv = [0.01, 0.0, 0.0, 0.0]\n\
+         [solver]\nmethod = \"rk4\"\ndt = 1e-4\n[output]\ndir = \"{}\"\nevery = 5000\nplots = false\n\
+         [limits]\nmax_steps = 1e9\n",
+        dir.join("out").display()
+    );
+    let path = dir.join("slow.toml");
+    std::fs::write(&path, &text).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .arg("run")
+        .arg(&path)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("flexarm runs");
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for line in std::io::BufReader::new(stderr).lines() {
+            let Ok(line) = line else { break };
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let mut seen = Vec::new();
+    let wait_for = |what: &str, seen: &mut Vec<String>| {
+        let t0 = Instant::now();
+        while !seen.iter().any(|l| l.contains(what)) {
+            let left = Duration::from_secs(60).saturating_sub(t0.elapsed());
+            match rx.recv_timeout(left) {
+                Ok(l) => seen.push(l),
+                Err(_) => panic!("no `{what}` on stderr: {seen:?}"),
+            }
+        }
+    };
+    // Issue 15: a long run shows progress on stderr even when it is not a terminal (a
+    // line every 5 s). The line comes from inside the integration, so the handler is in.
+    wait_for("running", &mut seen);
+    wait_for(" s elapsed", &mut seen);
+    send(&child, "-INT");
+    wait_for("interrupt:", &mut seen);
+    let sent = Instant::now();
+    send(&child, "-INT");
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        // A liveness guard, not a timing assertion: without the second interrupt the run
+        // would go on for 5e7 steps.
+        assert!(
+            sent.elapsed() < Duration::from_secs(30),
+            "still running after the second interrupt"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    // The reader thread ends with the pipe; collect what is left.
+    while let Ok(l) = rx.recv_timeout(Duration::from_secs(5)) {
+        seen.push(l);
+    }
+    assert_eq!(status.code(), Some(130), "{seen:?}");
+    assert!(
+        seen.iter().any(|l| l.contains("interrupted again")),
+        "{seen:?}"
+    );
+    assert!(
+        !dir.join("out/summary.json").exists(),
+        "it did not finish the run"
+    );
+    assert!(!seen.iter().any(|l| l.contains("panicked")), "{seen:?}");
+}
+
+/// Issue 15: a closed pipe on stdout (`flexarm scenes | head -0`) ends with a message and
+/// no panic. The read end is closed before the child writes anything, so its first write
+/// fails; a child that wrote first exits cleanly, which is as good.
+#[test]
+fn a_closed_stdout_pipe_ends_with_a_message_not_a_panic() {
+    for args in [&["scenes"][..], &["models"][..]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("flexarm runs");
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(out.status.code().is_some(), "{args:?}: killed by a signal");
+        if !out.status.success() {
+            assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+            assert!(
+                err.contains("cannot write to standard output"),
+                "{args:?}: {err}"
+            );
+        }
+    }
+}
+
+/// One model as `flexarm models` lists it.
+struct Listed {
+    name: String,
+    spec: String,
+    /// The mode counts of each variant (`v = 4, w = 4`; empty for a model without fields).
+    variants: Vec<String>,
+    fields: Vec<String>,
+}
+
+fn listing() -> Vec<Listed> {
+    let out = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .arg("models")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut models: Vec<Listed> = Vec::new();
+    for line in text.lines() {
+        if let Some((name, rest)) = line.split_once(" (specs/") {
+            if !line.starts_with(' ') {
+                models.push(Listed {
+                    name: name.to_string(),
+                    spec: rest.trim_end_matches(')').to_string(),
+                    variants: Vec::new(),
+                    fields: Vec::new(),
+                });
+                continue;
+            }
+        }
+        let Some(m) = models.last_mut() else { continue };
+        if let Some(v) = line.trim().strip_prefix("variants:") {
+            // `Type1 { v = 1, w = 1 }, Type2 { ... }`, or `Type (no fields)`.
+            m.variants = v
+                .split('{')
+                .skip(1)
+                .map(|s| s.split('}').next().unwrap().trim().to_string())
+                .collect();
+            if m.variants.is_empty() {
+                assert!(v.contains("(no fields)"), "{line}");
+                m.variants.push(String::new());
+            }
+        } else if let Some(f) = line.trim().strip_prefix("fields:") {
+            let f = f.trim();
+            if f != "-" {
+                m.fields = f.split(", ").map(String::from).collect();
+            }
+        }
+    }
+    models
+}
+
+/// Every spec in specs/ is listed by `flexarm models` under its `model` name with the
+/// variants its `variant` lines declare (read here as plain text, not by the generator);
+/// a build narrowed by FLEXARM_VARIANTS lists a subset. Then each listed model runs from a
+/// scene through the binary, and its tip channels are named after its own fields.
+#[test]
+fn flexarm_models_lists_every_spec_and_each_runs_from_a_scene() {
+    let listed = listing();
+    let specs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&specs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "kane"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 4, "{files:?}");
+    let narrowed = std::env::var_os("FLEXARM_VARIANTS").is_some();
+    for file in &files {
+        let text = std::fs::read_to_string(file).unwrap();
+        let name = text
+            .lines()
+            .find_map(|l| l.trim().strip_prefix("model "))
+            .unwrap_or_else(|| panic!("{} has no model line", file.display()))
+            .trim();
+        let file_name = file.file_name().unwrap().to_string_lossy();
+        let m = listed
+            .iter()
+            .find(|m| m.name == name)
+            .unwrap_or_else(|| panic!("{name} ({file_name}) is not in `flexarm models`"));
+        assert_eq!(m.spec, file_name);
+        // `variant v = 4, w = 4` as `v = 4, w = 4`, fields sorted as the listing has them.
+        let mut declared: Vec<String> = text
+            .lines()
+            .filter_map(|l| l.split('#').next().unwrap().trim().strip_prefix("variant "))
+            .map(|v| {
+                let mut counts: Vec<String> = v
+                    .split(',')
+                    .map(|c| {
+                        let (f, n) = c.split_once('=').expect("field = N");
+                        format!("{} = {}", f.trim(), n.trim())
+                    })
+                    .collect();
+                counts.sort();
+                counts.join(", ")
+            })
+            .collect();
+        if declared.is_empty() {
+            declared.push(String::new());
+        }
+        if narrowed {
+            let ok = !m.variants.is_empty() && m.variants.iter().all(|v| declared.contains(v));
+            assert!(ok, "{name}: {:?} not among {declared:?}", m.variants);
+        } else {
+            assert_eq!(
+                m.variants, declared,
+                "{name}: listed variants against its spec's"
+            );
+        }
+    }
+    assert_eq!(listed.len(), files.len(), "one model per spec");
+
+    let tmp = tempfile::tempdir().unwrap();
+    for m in &listed {
+        let modes = match m.variants[0].as_str() {
+            "" => String::new(),
+            counts => format!("modes = {{ {counts} }}\n"),
+        };
+        let dir = tmp.path().join(&m.name);
+        let scene = tmp.path().join(format!("{}.toml", m.name));
+        std::fs::write(
+            &scene,
+            format!(
+                "model = \"{}\"\n{modes}duration = 0.002\n[solver]\nmethod = \"dopri5\"\n\
+                 [output]\ndir = \"{}\"\nevery = 0.001\nplots = false\n",
+                m.name,
+                dir.display()
+            ),
+        )
+        .unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+            .args(["run", "--no-progress"])
+            .arg(&scene)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{}: {err}", m.name);
+        assert_eq!(csv_rows(&dir.join("timeseries.csv")), 3, "{}", m.name);
+        let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let tips: Vec<&str> = header
+            .iter()
+            .copied()
+            .filter(|h| h.ends_with("_tip"))
+            .collect();
+        let expected: Vec<String> = m.fields.iter().map(|f| format!("{f}_tip")).collect();
+        assert_eq!(
+            tips, expected,
+            "{}: tip channels after the spec's fields",
+            m.name
+        );
+    }
 }

@@ -1,0 +1,150 @@
+//! `model-gen` as a user runs it: `check` on a spec of their own, outside the repository,
+//! and output that a closed pipe cuts short (`model-gen expand ... | head -1`).
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+const BIN: &str = env!("CARGO_BIN_EXE_model-gen");
+
+/// A single pendulum, as a user would write it: no fields, one coordinate.
+const SWING: &str = "\
+model swing
+epsilon = 0.1
+parameter m = 2.0 order 0 \"bob mass\"
+parameter l = 0.5 order 0 \"rod length\"
+parameter g = 9.81 order 0 \"gravity\"
+coordinate q order 0 \"angle from the downward vertical\"
+frame N inertial
+frame A = N rotate q about 3
+body bob rigid {
+  frame A
+  mass m
+  inertia (0, 0, 0) in A
+  position l*A1
+}
+gravity g*N1
+partials {
+  q: bob.omega = A3, bob.v = l*A2
+}
+";
+
+#[test]
+fn check_accepts_a_spec_outside_the_repository_and_locates_its_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = tmp.path().join("swing.kane");
+    std::fs::write(&good, SWING).unwrap();
+    let out = Command::new(BIN).arg("check").arg(&good).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("ok: model `swing`, 1 equations"),
+        "{stdout}"
+    );
+
+    // The later stages take it too (no fields: nothing to discretize).
+    let out = Command::new(BIN).arg("modal").arg(&good).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let bad = tmp.path().join("bad.kane");
+    std::fs::write(&bad, SWING.replace("bob.v = l*A2", "bob.v = l*A1")).unwrap();
+    let out = Command::new(BIN).arg("check").arg(&bad).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    let line = SWING.lines().position(|l| l.contains("bob.v")).unwrap() + 1;
+    assert!(
+        err.contains(&format!("{}:{line}:", bad.display())),
+        "the error names the file, line and column: {err}"
+    );
+    assert!(
+        err.contains("wrong partial velocity bob.v for `q`"),
+        "{err}"
+    );
+}
+
+/// Issue 15: `model-gen expand … | head -1` once panicked on the broken pipe. The reader
+/// takes one line and closes the pipe; the generated code is more than a pipe (64 KiB)
+/// and the reader's buffer hold, so a later write must fail, and it must end with exit 1
+/// and one line on stderr, never a panic.
+#[test]
+fn expand_into_a_closed_pipe_ends_with_a_message_not_a_panic() {
+    // The largest expansion of the shipped specs (94 kB at 4 modes; the arm's is 59 kB).
+    let spec =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs/flexible_arm_foreshortening.kane");
+    let args = [
+        "expand".as_ref(),
+        spec.as_os_str(),
+        "--modes".as_ref(),
+        "v=4,w=4".as_ref(),
+    ];
+    let whole = Command::new(BIN).args(args).output().unwrap();
+    assert!(whole.status.success());
+    let size = whole.stdout.len();
+    assert!(
+        size > 80_000,
+        "the expansion is {size} bytes, more than a pipe holds"
+    );
+
+    let mut child = Command::new(BIN)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    // The reader (and with it the pipe's read end) is gone here, as `head -1` exits.
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!first.is_empty());
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("cannot write to standard output"), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+}
+
+/// Issue 15: `model-gen expand … > /dev/full` (and the other commands that print) end
+/// with exit 1 and a message, not "failed printing to stdout".
+#[test]
+fn a_full_disk_on_stdout_ends_with_a_message_not_a_panic() {
+    if std::fs::metadata("/dev/full").is_err() {
+        eprintln!("no /dev/full here; skipped");
+        return;
+    }
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs/flexible_arm.kane");
+    let spec = spec.to_str().unwrap();
+    for args in [
+        vec!["expand", spec, "--modes", "v=2,w=2"],
+        vec!["modal", spec],
+        vec!["equations", spec],
+        vec!["check", spec],
+    ] {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = Command::new(BIN)
+            .args(&args)
+            .stdout(full)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("cannot write to standard output"),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}

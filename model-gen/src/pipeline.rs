@@ -233,6 +233,10 @@ fn check_partials(model: &Model, kin: &Kinematics) -> Result<Vec<DerivedPartial>
                     }
                 }
             }
+            // A speed that moves no body (a tip value with nothing at the tip) needs no row.
+            if what.is_empty() {
+                continue;
+            }
             let name = crate::print::spec::atom_text(model, &coord);
             return Err(Diagnostic::error(
                 last.span,

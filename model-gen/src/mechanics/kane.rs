@@ -90,16 +90,21 @@ pub(crate) fn speeds(model: &Model, kin: &Kinematics) -> Vec<(Atom, EqKind)> {
             }
         }
     }
+    let d = model.domain_or_dummy();
     cands
         .into_iter()
         .filter(|(c, _)| {
             let sp = crate::mechanics::model::raise_dt(c, 1);
-            kin.bodies.iter().any(|b| {
+            kin.bodies.iter().zip(&model.bodies).any(|(b, body)| {
+                // A free end's section turns with the slope there (see `speed_equation`).
+                let free_end = matches!(body.kind, BodyKind::Beam { outboard: None, .. });
                 !is_zero3(&partial3(&b.vel, &sp))
                     || !is_zero3(&partial3(&b.omega, &sp))
                     || b.beam
                         .as_ref()
                         .is_some_and(|s| !is_zero3(&partial3(&s.vel_tip, &sp)))
+                    || (free_end
+                        && !is_zero3(&partial3(&map3(&b.omega, |e| e.at(Point::Hi, &d)), &sp)))
             })
         })
         .collect()
@@ -278,8 +283,26 @@ fn speed_equation(
                 }
                 active_total.add_assign(&fa);
             }
-            BodyKind::Beam { .. } => {
+            BodyKind::Beam { outboard, .. } => {
                 let bd = &beams[&bi];
+                if outboard.is_none() {
+                    // A free end: no body takes the resultants at x = L, so the end section
+                    // acts as a massless body whose equations are the natural conditions
+                    // n(L) = m(L) = 0. Its reaction cancels the tip resultants' power that
+                    // the weak forms leave (the integration by parts of the field
+                    // equations, the `bnd` term of the ODE ones) as an outboard body's does.
+                    let sk = k.beam.as_ref().expect("beam kinematics");
+                    let v_end = partial3(&sk.vel_tip, &sp);
+                    let w_end = partial3(&map3(&k.omega, |e| e.at(Point::Hi, &d)), &sp);
+                    let free = dot3(&v_end, &bd.n_tip).add(&dot3(&w_end, &bd.m_tip)).neg();
+                    if !free.is_zero() {
+                        active.push(Piece {
+                            body: format!("{} (free end)", b.name),
+                            expr: free.clone(),
+                        });
+                        active_total.add_assign(&free);
+                    }
+                }
                 let dfs = dot3(&v_s, &bd.d_rstar).add(&dot3(&w_s, &bd.d_tstar));
                 let dfa = dot3(&v_s, &bd.d_r).add(&dot3(&w_s, &bd.d_t));
                 match kind {

@@ -322,3 +322,162 @@ proptest! {
         }
     }
 }
+
+// ------------------------------------------------------------ the scene, run and checked
+
+/// Tedrake's relative-angle equations (the spec's header) at the scene's parameters
+/// (m1 = m2 = l1 = l2 = 1, g = 9.81): the accelerations, by Cramer's rule on the 2 × 2
+/// mass matrix. Written here from the textbook, independently of the engine.
+fn textbook_accelerations(y: [f64; 4]) -> [f64; 2] {
+    let (m1, m2, l1, l2, g) = (1.0, 1.0, 1.0, 1.0, 9.81);
+    let [q1, q2, u1, u2] = y;
+    let (s1, s2, c2) = (q1.sin(), q2.sin(), q2.cos());
+    let s12 = (q1 + q2).sin();
+    let m11 = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + 2.0 * m2 * l1 * l2 * c2;
+    let m12 = m2 * l2 * l2 + m2 * l1 * l2 * c2;
+    let m22 = m2 * l2 * l2;
+    // M q'' = tau_g - C q'.
+    let r1 = -(m1 + m2) * g * l1 * s1 - m2 * g * l2 * s12
+        + m2 * l1 * l2 * (2.0 * u1 * u2 + u2 * u2) * s2;
+    let r2 = -m2 * g * l2 * s12 - m2 * l1 * l2 * u1 * u1 * s2;
+    let det = m11 * m22 - m12 * m12;
+    [(r1 * m22 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det]
+}
+
+/// Classical RK4 on the textbook equations, a step of `h`, sampled every `every`.
+fn textbook_history(y0: [f64; 4], h: f64, every: f64, t_end: f64) -> Vec<[f64; 4]> {
+    let f = |y: [f64; 4]| {
+        let a = textbook_accelerations(y);
+        [y[2], y[3], a[0], a[1]]
+    };
+    let add = |y: [f64; 4], k: [f64; 4], s: f64| std::array::from_fn(|i| y[i] + s * k[i]);
+    let per_sample = (every / h).round() as usize;
+    let samples = (t_end / every).round() as usize;
+    let mut y = y0;
+    let mut out = vec![y];
+    for _ in 0..samples {
+        for _ in 0..per_sample {
+            let k1 = f(y);
+            let k2 = f(add(y, k1, h / 2.0));
+            let k3 = f(add(y, k2, h / 2.0));
+            let k4 = f(add(y, k3, h));
+            y = std::array::from_fn(|i| {
+                y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
+        }
+        out.push(y);
+    }
+    out
+}
+
+/// `scenes/double_pendulum.toml` at tolerance `rtol` (atol = rtol/100): the columns
+/// theta1, theta2, theta1_dot, theta2_dot of every sample, and the driver's energy
+/// balance error.
+fn run_scene_at(rtol: f64) -> (Vec<[f64; 4]>, f64) {
+    use model_runtime::driver::{self, RunOptions};
+    model_runtime::registry::install(::models::MODELS);
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenes/double_pendulum.toml"
+    );
+    let text = std::fs::read_to_string(path).expect("the scene");
+    assert!(
+        text.contains("rtol = 1e-10\natol = 1e-12"),
+        "the scene's tolerances"
+    );
+    let text = text.replace(
+        "rtol = 1e-10\natol = 1e-12",
+        &format!("rtol = {rtol:e}\natol = {:e}", rtol / 100.0),
+    );
+    let mut scene =
+        driver::parse(&text, "double_pendulum.toml").unwrap_or_else(|e| panic!("{}", e.render()));
+    let tmp = tempfile::tempdir().expect("temp dir");
+    scene.output.dir = tmp.path().to_path_buf();
+    scene.output.plots = false;
+    let options = RunOptions {
+        progress: false,
+        ..RunOptions::default()
+    };
+    let report = driver::run_scene(&scene, &options).expect("runs");
+    let csv = std::fs::read_to_string(tmp.path().join("timeseries.csv")).expect("csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).expect(n);
+    let idx = [
+        col("theta1"),
+        col("theta2"),
+        col("theta1_dot"),
+        col("theta2_dot"),
+    ];
+    let rows = lines
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().expect("number")).collect();
+            idx.map(|i| v[i])
+        })
+        .collect();
+    (rows, report.summary.energy_balance_error)
+}
+
+/// T + V of the textbook model (N1 down), for the drift of the energy.
+fn textbook_energy(y: [f64; 4]) -> f64 {
+    let [q1, q2, u1, u2] = y;
+    let c2 = q2.cos();
+    let (m11, m12, m22) = (3.0 + 2.0 * c2, 1.0 + c2, 1.0);
+    0.5 * (m11 * u1 * u1 + 2.0 * m12 * u1 * u2 + m22 * u2 * u2)
+        - 2.0 * 9.81 * q1.cos()
+        - 9.81 * (q1 + q2).cos()
+}
+
+/// The pendulum runs from its scene, and: its energy (the textbook T + V, not the
+/// driver's) stays constant to the integrator's tolerance and converges with it; at the
+/// scene's tolerance the whole sampled history is that of the textbook equations
+/// integrated here by RK4 (the motion is chaotic, so this holds for the first seconds:
+/// both are compared over the scene's 5 s with a bound that grows with the divergence
+/// of nearby trajectories).
+#[test]
+fn the_scene_keeps_energy_to_its_tolerance_and_follows_the_textbook_motion() {
+    // Scale: the potential's range, 2 (m1 + m2) g l1 + 2 m2 g l2.
+    let scale = 6.0 * 9.81;
+    let mut drifts = Vec::new();
+    for rtol in [1e-6, 1e-8, 1e-10] {
+        let (rows, balance) = run_scene_at(rtol);
+        assert_eq!(rows.len(), 501);
+        let e0 = textbook_energy(rows[0]);
+        let drift = rows
+            .iter()
+            .map(|r| (textbook_energy(*r) - e0).abs())
+            .fold(0.0, f64::max)
+            / scale;
+        println!("rtol {rtol:e}: energy drift {drift:.2e} of {scale:.1} J, driver's balance {balance:.2e}");
+        assert!(drift < 10.0 * rtol, "rtol {rtol:e}: drift {drift:e}");
+        assert!(balance < 10.0 * rtol, "rtol {rtol:e}: balance {balance:e}");
+        drifts.push(drift);
+    }
+    // Tolerance proportionality: each 100-fold tighter tolerance cuts the drift by 10 or more.
+    assert!(
+        drifts[1] < drifts[0] / 10.0 && drifts[2] < drifts[1] / 10.0,
+        "{drifts:?}"
+    );
+
+    let (rows, _) = run_scene_at(1e-10);
+    let reference = textbook_history([1.5, 0.5, 0.0, 0.0], 1e-4, 0.01, 5.0);
+    assert_eq!(reference.len(), rows.len());
+    let mut worst = [0.0f64; 2];
+    for (k, (r, x)) in rows.iter().zip(&reference).enumerate() {
+        let t = k as f64 * 0.01;
+        let d = (0..4).map(|i| (r[i] - x[i]).abs()).fold(0.0, f64::max);
+        if t <= 2.0 {
+            worst[0] = worst[0].max(d);
+        } else {
+            worst[1] = worst[1].max(d);
+        }
+    }
+    println!(
+        "against textbook RK4: worst {:.2e} up to 2 s, {:.2e} after",
+        worst[0], worst[1]
+    );
+    assert!(worst[0] < 1e-8, "{worst:?}");
+    assert!(worst[1] < 1e-7, "{worst:?}");
+    // Not a trivial run: the elbow swings through more than a radian.
+    assert!(rows.iter().any(|r| r[1].abs() > 1.0));
+}

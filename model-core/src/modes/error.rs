@@ -37,7 +37,7 @@ pub enum ModesError {
         expected: usize,
         got: usize,
     },
-    #[error("{what} is not finite ({value}) at x = {x}")]
+    #[error("{what} is not finite ({value}) at x = {x:e}")]
     NonFiniteValue { what: String, x: f64, value: f64 },
     #[error("breakpoints must be finite and strictly increasing (problem at index {index})")]
     Breakpoints { index: usize },

@@ -11,8 +11,10 @@ mod foreshortening_spinup;
 mod frequencies;
 mod generated_vs_interpreted;
 mod hard_gaps;
+mod issue15_inputs;
 mod kane_vs_lagrange;
 mod mass_matrix;
+mod new_spec;
 mod paper_equations;
 mod payload_basis;
 mod pendulum;
@@ -25,6 +27,7 @@ mod spinup;
 mod spinup_table;
 mod static_deflection;
 mod study;
+mod torsion;
 mod weak_form;
 
 /// A file beside this one that is not declared above would never be compiled or run.

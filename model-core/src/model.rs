@@ -510,6 +510,13 @@ pub trait Model: Send + Sync {
     fn field_payloads(&self) -> Vec<TipPayload> {
         Vec::new()
     }
+
+    /// Per field (state order), the family its admissible functions were chosen from
+    /// (the spec's order and support, [`Basis::build_field`]); empty: every field a
+    /// clamped beam. With [`Model::field_payloads`] it rebuilds the model's own basis.
+    fn field_kinds(&self) -> Vec<FieldKind> {
+        Vec::new()
+    }
 }
 
 /// Kinetic energy u^T M u / 2 (M from [`Model::mass`]); `m` is a `dim x dim` scratch.

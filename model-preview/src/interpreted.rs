@@ -436,4 +436,8 @@ impl Model for InterpretedModel {
     fn field_payloads(&self) -> Vec<TipPayload> {
         self.payloads.clone()
     }
+
+    fn field_kinds(&self) -> Vec<FieldKind> {
+        self.lay.kinds.iter().map(|k| field_kind(*k)).collect()
+    }
 }

@@ -23,7 +23,7 @@ pub(crate) fn newton_bracketed(
     }
     if !(flo.is_finite() && fhi.is_finite()) || flo.signum() == fhi.signum() {
         return Err(ModesError::RootNotFound(format!(
-            "{what}: no sign change on [{lo}, {hi}] (f = {flo}, {fhi})"
+            "{what}: no sign change on [{lo}, {hi}] (f = {flo:e}, {fhi:e})"
         )));
     }
     let lo_sign = flo.signum();

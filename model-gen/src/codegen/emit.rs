@@ -1166,6 +1166,10 @@ impl {name} {{
     fn field_payloads(&self) -> Vec<{rt}::model::TipPayload> {{
         self.payloads.clone()
     }}
+
+    fn field_kinds(&self) -> Vec<{rt}::model::FieldKind> {{
+        Self::FIELD_KINDS.to_vec()
+    }}
 "#,
             rt = self.rt,
             dim = lay.dim,

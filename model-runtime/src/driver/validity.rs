@@ -154,6 +154,7 @@ impl ValidityMonitor {
             .collect();
         let field_coords: Vec<_> = desc.coordinates.iter().filter(|c| c.is_field).collect();
         let payloads = model.field_payloads();
+        let kinds = model.field_kinds();
         let mut probes = Vec::new();
         for (name, fi) in &plan.fields {
             let Some(c) = field_coords.get(*fi) else {
@@ -171,8 +172,9 @@ impl ValidityMonitor {
             // The model's own basis (with the field's tip body), checked against the tip
             // values the model's tables hold: shapes of another basis would misread q.
             let payload = payloads.get(*fi).copied().unwrap_or(TipPayload::NONE);
+            let kind = kinds.get(*fi).copied().unwrap_or_default();
             let functions = basis
-                .build_for(c.count, length, payload)
+                .build_field(kind, c.count, length, payload)
                 .map_err(|e| setup(format!("validity monitor, field `{name}`: {e}")))?;
             let table = functions
                 .eval_batch(0, &stations)

@@ -119,7 +119,7 @@ fn a_link_length_of_1e_minus_300_is_a_located_error_with_readable_numbers() {
 /// κ = 1e10 and E = 7.1e16 were reported as "mass matrix is not positive definite in the
 /// row of theta" from an all-zero state. Each now completes (esdirk), warns, or fails
 /// naming the parameter — never that misleading message, and never a non-finite number
-/// reported as a result. (mC = 1e30 still gives the mass-matrix message: docs/fuzzing.md.)
+/// reported as a result.
 #[test]
 fn stiff_and_overflowing_parameters_never_give_the_misleading_mass_matrix_message() {
     let tmp = tempfile::tempdir().unwrap();
@@ -154,4 +154,23 @@ fn stiff_and_overflowing_parameters_never_give_the_misleading_mass_matrix_messag
             }
         }
     }
+}
+
+/// A payload of 1e30 kg on the 0.27 kg link: the mass matrix is finite but its diagonal
+/// spans more than double precision resolves, so the factorization fails at t = 0. The
+/// error must say so (the quantity that defeats it), not only "not positive definite".
+#[test]
+fn a_payload_of_1e30_says_the_mass_matrix_spans_more_than_double_precision() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let text = scene("[parameters]\nmC = 1e30\n", tmp.path());
+    let err = match run(text) {
+        Ok(r) => panic!("a 1e30 payload ran as {:?}", r.summary.status),
+        Err(e) => e,
+    };
+    assert!(
+        err.contains("diagonal spans") && err.contains("more than double precision"),
+        "{err}"
+    );
+    // The span it reports covers the payload's 1e30 against the link's modal masses.
+    assert!(err.contains("e30") || err.contains("e31"), "{err}");
 }

@@ -211,10 +211,19 @@ impl<S: SecondOrderSystem> SecondOrderAdapter<S> {
         if let Some(e) = fill_err {
             return Err(e);
         }
-        res.map_err(|j| {
-            SystemError::new("mass matrix is not positive definite (or not finite)")
-                .with_component(j)
-        })?;
+        if let Err(j) = res {
+            // The factorization overwrote the matrix: fill it again to say why (rare path).
+            let n = q.len();
+            let mut m = DMatrix::zeros(n, n);
+            let why = match sys.mass(t, q, &mut m) {
+                Ok(()) => diagonal_span(&m),
+                Err(_) => String::new(),
+            };
+            return Err(SystemError::new(format!(
+                "mass matrix is not positive definite (or not finite){why}"
+            ))
+            .with_component(j));
+        }
         self.factored_at = Some(t);
         self.q_factored.copy_from_slice(q);
         Ok(())
@@ -278,5 +287,35 @@ impl<S: SecondOrderSystem> OdeSystem for SecondOrderAdapter<S> {
     fn step_accepted(&mut self, t: f64, y: &[f64]) {
         let (q, v) = y.split_at(self.n);
         self.sys.step_accepted(t, q, v);
+    }
+}
+
+/// Why a symmetric mass matrix may defeat the Cholesky factorization although the model is
+/// sound: a non-finite entry, or a diagonal spanning more than double precision resolves
+/// (a payload of 1e30 kg on a link of 0.3 kg). Empty when neither holds.
+fn diagonal_span(m: &DMatrix<f64>) -> String {
+    let n = m.nrows();
+    for i in 0..n {
+        for j in 0..m.ncols() {
+            if !m[(i, j)].is_finite() {
+                return format!(
+                    ": entry ({i}, {j}) is {}, a parameter or the state overflowed double \
+                     precision",
+                    m[(i, j)]
+                );
+            }
+        }
+    }
+    let diag: Vec<f64> = (0..n).map(|i| m[(i, i)].abs()).collect();
+    let (lo, hi) = diag.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| {
+        (lo.min(d), hi.max(d))
+    });
+    if n > 0 && hi > lo / f64::EPSILON {
+        format!(
+            ": its diagonal spans {hi:.1e} to {lo:.1e}, more than double precision resolves; \
+             a parameter is many orders of magnitude larger than the rest"
+        )
+    } else {
+        String::new()
     }
 }

@@ -3,6 +3,7 @@
 //! accelerations, the drive forces and the channels' powers. Shared by the integrated
 //! system, the recorder and the linearization, each with its own buffers.
 
+use crate::integrate::mass_diagnosis;
 use crate::integrate::SystemError;
 use crate::model::Model;
 use crate::scene::Motion;
@@ -148,13 +149,20 @@ impl<'a> Core<'a> {
                 self.mff[r * nf + c] = self.m[i * n + j];
             }
         }
-        // Read before the factorization overwrites the matrix; a cheap pass with no
-        // allocation unless something is wrong.
-        let diagnosis = mass_diagnosis(&self.mff, nf, &|k| &self.plan.names[self.plan.free[k]]);
         let result = cholesky_solve(&mut self.mff, nf, &mut rhs).map_err(|pivot| {
+            // The factorization overwrote M_ff; its entries are still in M (rare path).
+            let mff: Vec<f64> = self
+                .plan
+                .free
+                .iter()
+                .flat_map(|&i| self.plan.free.iter().map(move |&j| (i, j)))
+                .map(|(i, j)| self.m[i * n + j])
+                .collect();
+            let name = |k: usize| self.plan.names[self.plan.free[k]].clone();
             SystemError::new(format!(
-                "mass matrix of the unknowns is not positive definite (pivot of {}){diagnosis}",
-                self.plan.names[self.plan.free[pivot]]
+                "mass matrix of the unknowns is not positive definite (pivot of {}){}",
+                name(pivot),
+                mass_diagnosis(&mff, nf, &name)
             ))
             .with_component(pivot)
         });
@@ -286,36 +294,4 @@ fn cholesky_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> Result<(), usize> {
         b[i] = s / a[i * n + i];
     }
     Ok(())
-}
-
-/// Why a mass matrix fails to factor when it is not its structure: an entry that
-/// overflowed, or a diagonal spanning more decades than double precision holds (a
-/// parameter many orders larger than the rest); empty otherwise. Computed before the
-/// factorization overwrites the matrix, at the cost of one pass over it.
-fn mass_diagnosis<'a>(m: &[f64], n: usize, name: &dyn Fn(usize) -> &'a str) -> String {
-    if let Some(k) = m.iter().position(|x| !x.is_finite()) {
-        return format!(
-            ": entry ({}, {}) is {}, a parameter or the state overflowed double precision",
-            name(k / n),
-            name(k % n),
-            m[k]
-        );
-    }
-    let diag = |i: usize| m[i * n + i].abs();
-    let (lo, hi) = (0..n).fold((0, 0), |(lo, hi), i| {
-        (
-            if diag(i) < diag(lo) { i } else { lo },
-            if diag(i) > diag(hi) { i } else { hi },
-        )
-    });
-    if diag(hi) > diag(lo) / f64::EPSILON {
-        return format!(
-            ": its diagonal spans {:.1e} ({}) to {:.1e} ({}), more than double precision resolves; a parameter is many orders of magnitude larger than the rest",
-            diag(hi),
-            name(hi),
-            diag(lo),
-            name(lo)
-        );
-    }
-    String::new()
 }

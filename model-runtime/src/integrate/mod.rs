@@ -27,6 +27,7 @@ mod esdirk;
 mod generalized_alpha;
 mod rk4;
 mod system;
+pub(crate) use system::mass_diagnosis;
 
 #[cfg(test)]
 mod tests;

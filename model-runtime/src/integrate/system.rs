@@ -216,7 +216,7 @@ impl<S: SecondOrderSystem> SecondOrderAdapter<S> {
             let n = q.len();
             let mut m = DMatrix::zeros(n, n);
             let why = match sys.mass(t, q, &mut m) {
-                Ok(()) => diagonal_span(&m),
+                Ok(()) => mass_diagnosis(m.as_slice(), n, &|k| format!("component {k}")),
                 Err(_) => String::new(),
             };
             return Err(SystemError::new(format!(
@@ -290,32 +290,35 @@ impl<S: SecondOrderSystem> OdeSystem for SecondOrderAdapter<S> {
     }
 }
 
-/// Why a symmetric mass matrix may defeat the Cholesky factorization although the model is
-/// sound: a non-finite entry, or a diagonal spanning more than double precision resolves
-/// (a payload of 1e30 kg on a link of 0.3 kg). Empty when neither holds.
-fn diagonal_span(m: &DMatrix<f64>) -> String {
-    let n = m.nrows();
-    for i in 0..n {
-        for j in 0..m.ncols() {
-            if !m[(i, j)].is_finite() {
-                return format!(
-                    ": entry ({i}, {j}) is {}, a parameter or the state overflowed double \
-                     precision",
-                    m[(i, j)]
-                );
-            }
-        }
+/// Why a symmetric mass matrix fails to factor when its structure is sound: an entry that
+/// overflowed, or a diagonal spanning more than double precision resolves (a payload of
+/// 1e30 kg on a link of 0.3 kg); empty otherwise. `m` is n×n in either storage order;
+/// `name` names a row. For the failure path only: one pass over the matrix.
+pub(crate) fn mass_diagnosis(m: &[f64], n: usize, name: &dyn Fn(usize) -> String) -> String {
+    if let Some(k) = m.iter().position(|x| !x.is_finite()) {
+        return format!(
+            ": entry ({}, {}) is {}, a parameter or the state overflowed double precision",
+            name(k / n),
+            name(k % n),
+            m[k]
+        );
     }
-    let diag: Vec<f64> = (0..n).map(|i| m[(i, i)].abs()).collect();
-    let (lo, hi) = diag.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| {
-        (lo.min(d), hi.max(d))
-    });
-    if n > 0 && hi > lo / f64::EPSILON {
-        format!(
-            ": its diagonal spans {hi:.1e} to {lo:.1e}, more than double precision resolves; \
-             a parameter is many orders of magnitude larger than the rest"
+    let diag = |i: usize| m[i * n + i].abs();
+    let (lo, hi) = (0..n).fold((0, 0), |(lo, hi), i| {
+        (
+            if diag(i) < diag(lo) { i } else { lo },
+            if diag(i) > diag(hi) { i } else { hi },
         )
-    } else {
-        String::new()
+    });
+    if n > 0 && diag(hi) > diag(lo) / f64::EPSILON {
+        return format!(
+            ": its diagonal spans {:.1e} ({}) to {:.1e} ({}), more than double precision \
+             resolves; a parameter is many orders of magnitude larger than the rest",
+            diag(hi),
+            name(hi),
+            diag(lo),
+            name(lo)
+        );
     }
+    String::new()
 }

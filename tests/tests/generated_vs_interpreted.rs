@@ -5,6 +5,7 @@
 use model_gen::codegen::interpret::{interpret_forces, interpret_mass};
 use model_gen::codegen::layout::{layout, Variant};
 use model_runtime::model::{Basis, Model};
+use ::models::FlexibleArmTorsion4;
 use workspace_tests::models::*;
 use workspace_tests::*;
 
@@ -21,17 +22,34 @@ fn rel_err(a: &[f64], b: &[f64]) -> f64 {
 }
 
 fn check<M: Model>(make: impl Fn(&[f64]) -> M, modes: usize, tables: impl Fn(&M) -> Vec<Vec<f64>>) {
-    let dv = derive_spec("flexible_arm.kane");
+    check_spec(
+        "flexible_arm.kane",
+        &[("v", modes), ("w", modes)],
+        make,
+        tables,
+    );
+}
+
+/// `check` for any spec and variant (`field_modes`: the mode count per field).
+fn check_spec<M: Model>(
+    spec: &str,
+    field_modes: &[(&str, usize)],
+    make: impl Fn(&[f64]) -> M,
+    tables: impl Fn(&M) -> Vec<Vec<f64>>,
+) {
+    let modes = field_modes.iter().map(|f| f.1).sum::<usize>();
+    let dv = derive_spec(spec);
     let mm = model_gen::codegen::discretize::discretize(&dv).expect("discretizes");
     let mut variant = Variant::default();
-    variant.modes.insert("v".into(), modes);
-    variant.modes.insert("w".into(), modes);
+    for (field, n) in field_modes {
+        variant.modes.insert((*field).into(), *n);
+    }
     let lay = layout(&dv.model, &mm, &variant).expect("lays out");
     let mut rng = Rng(0x9e3779b97f4a7c15 ^ modes as u64);
     let mut worst = (0.0_f64, 0.0_f64);
     for case in 0..100 {
         // Parameters: defaults scaled by random factors in [0.5, 1.5].
-        let desc = make(&defaults_of(&make)).description().clone();
+        let desc = make(&defaults_of(spec)).description().clone();
         let mut p = desc.defaults();
         for (k, x) in p.iter_mut().enumerate() {
             let s = 1.0 + 0.5 * rng.uniform();
@@ -47,7 +65,7 @@ fn check<M: Model>(make: impl Fn(&[f64]) -> M, modes: usize, tables: impl Fn(&M)
         let q: Vec<f64> = (0..n).map(|_| 0.05 * rng.uniform()).collect();
         let u: Vec<f64> = (0..n).map(|_| 2.0 * rng.uniform()).collect();
         let frac: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();
-        let inputs = [rng.uniform(), rng.uniform()];
+        let inputs: Vec<f64> = desc.inputs.iter().map(|_| rng.uniform()).collect();
         let on = if case % 2 == 0 {
             desc.all_effects()
         } else {
@@ -96,8 +114,11 @@ fn check<M: Model>(make: impl Fn(&[f64]) -> M, modes: usize, tables: impl Fn(&M)
     );
 }
 
-fn defaults_of<M: Model>(_make: &impl Fn(&[f64]) -> M) -> Vec<f64> {
-    Arm1::description().defaults()
+fn defaults_of(spec: &str) -> Vec<f64> {
+    match spec {
+        "flexible_arm_torsion.kane" => FlexibleArmTorsion4::description().defaults(),
+        _ => Arm1::description().defaults(),
+    }
 }
 
 #[test]
@@ -127,16 +148,43 @@ fn generated_equals_interpreted_n4() {
     );
 }
 
+/// The torsion arm's forces and Jacobians are long enough that the emitter splits them
+/// into parts (emit.rs, `split_body`): the parts together must still be the model.
+#[test]
+fn generated_torsion_arm_in_parts_equals_interpreted() {
+    check_spec(
+        "flexible_arm_torsion.kane",
+        &[("v", 4), ("w", 4), ("phi", 4)],
+        |p| FlexibleArmTorsion4::new(p, Basis::Eigenfunctions).expect("builds"),
+        |m| m.tables().to_vec(),
+    );
+}
+
 #[test]
 fn analytic_jacobians_match_central_differences() {
-    let d = Arm4::description();
-    let m = Arm4::new(&d.defaults(), Basis::Eigenfunctions).expect("builds");
+    let m = Arm4::new(&Arm4::description().defaults(), Basis::Eigenfunctions).expect("builds");
+    // The arm's forces are at most quadratic in each state variable, so central
+    // differences are exact but for round-off; a large step keeps that small.
+    jacobians_match_differences(&m, 1e-2, 1e-9);
+}
+
+/// The torsion arm's Jacobians, emitted in parts. Some of its terms are cubic in one
+/// amplitude, so the differences carry an error of order h squared.
+#[test]
+fn analytic_jacobians_in_parts_match_central_differences() {
+    let d = FlexibleArmTorsion4::description();
+    let m = FlexibleArmTorsion4::new(&d.defaults(), Basis::Eigenfunctions).expect("builds");
+    jacobians_match_differences(&m, 1e-4, 1e-7);
+}
+
+fn jacobians_match_differences(m: &dyn Model, h: f64, tol: f64) {
+    let d = m.description().clone();
     let n = m.dim();
     let mut rng = Rng(7);
     let q: Vec<f64> = (0..n).map(|_| 0.05 * rng.uniform()).collect();
     let u: Vec<f64> = (0..n).map(|_| 2.0 * rng.uniform()).collect();
     let frac: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();
-    let inputs = [0.3, -0.2];
+    let inputs: Vec<f64> = d.inputs.iter().map(|_| rng.uniform()).collect();
     let on = d.all_effects();
     let (mut jq, mut ju, mut jf) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
     m.force_jacobians(
@@ -175,9 +223,6 @@ fn analytic_jacobians_match_central_differences() {
     let mut worst: f64 = 0.0;
     for (which, jac) in [(0, &jq), (1, &ju), (2, &jf)] {
         for j in 0..n {
-            // The forces are at most quadratic in each state variable, so central
-            // differences are exact but for round-off; a large step keeps that small.
-            let h = 1e-2;
             let (mut a, mut b) = (
                 vec![q.clone(), u.clone(), frac.clone()],
                 vec![q.clone(), u.clone(), frac.clone()],
@@ -192,7 +237,7 @@ fn analytic_jacobians_match_central_differences() {
                 let e = (fd - jac[i * n + j]).abs() / scale;
                 worst = worst.max(e);
                 assert!(
-                    e < 1e-9,
+                    e < tol,
                     "Jacobian {which} entry ({i},{j}): analytic {} vs differences {fd}",
                     jac[i * n + j]
                 );

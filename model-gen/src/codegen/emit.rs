@@ -439,6 +439,53 @@ fn group_by_mask(lay: &Layout, mass: bool) -> BTreeMap<u64, Vec<usize>> {
     g
 }
 
+/// Above this many bytes of terms, an evaluating function's body is split into parts
+/// (see `Emitter::split_body`), counted as emitted, before formatting; the paper's arm (7 kB at
+/// most) stays one function.
+const SPLIT_BYTES: usize = 12_000;
+/// The size each part of a split body aims at.
+const PART_BYTES: usize = 4_000;
+
+/// One effect group of an evaluating function: the terms behind one mask test.
+struct Group {
+    /// The line naming the group's effects, if it is named.
+    comment: String,
+    mask: u64,
+    /// The `cfg(test)` entry counter, reported once per call of the group.
+    counter: String,
+    terms: Vec<String>,
+}
+
+impl Group {
+    fn len(&self) -> usize {
+        self.comment.len()
+            + self.counter.len()
+            + 32
+            + self.terms.iter().map(String::len).sum::<usize>()
+    }
+
+    /// The group's code for some of its terms: its mask test around them, and its counter
+    /// when `first`.
+    fn wrap(&self, terms: &str, first: bool) -> String {
+        let counter = if first { self.counter.as_str() } else { "" };
+        format!(
+            "{}{}{counter}{terms}}}\n",
+            self.comment,
+            Emitter::group_open(self.mask)
+        )
+    }
+}
+
+/// How the parts of a split function are declared and called.
+struct Part {
+    /// The function's name, in the parts' module names.
+    function: &'static str,
+    params: String,
+    args: &'static str,
+    /// The potential's parts take and return the running sum `v`.
+    returns_v: bool,
+}
+
 fn shape_code(s: &Shape) -> String {
     match s {
         Shape::Mode { slot, dx, .. } => format!("Shape::Mode {{ slot: {slot}, dx: {dx} }}"),
@@ -510,8 +557,16 @@ pub fn emit(
     };
     let coefs = e.coefficients()?;
     let mass = e.mass_bodies()?;
-    let forces = e.force_body()?;
-    let (jacobians, potential) = e.jacobian_and_potential_bodies()?;
+    let (forces, force_parts) = e.split_body(&e.force_term_groups()?, &e.forces_part());
+    let (jacobian_groups, potential_groups) = e.jacobian_and_potential_groups()?;
+    let (jacobians, jacobian_parts) = e.split_body(&jacobian_groups, &e.jacobians_part());
+    let (potential, potential_parts) = match potential_groups {
+        Some(g) => {
+            let (body, parts) = e.split_body(&g, &e.potential_part());
+            (Some(body), parts)
+        }
+        None => (None, String::new()),
+    };
     let payloads = super::tip::payloads_code(&lay.mass_forms, e.rt, |x| param_expr(&lay, x))?;
     Ok([
         e.struct_decl(),
@@ -519,6 +574,9 @@ pub fn emit(
         e.params_struct(),
         e.group_costs(),
         e.model_impl(&mass, &forces, &jacobians, potential.as_deref()),
+        force_parts,
+        jacobian_parts,
+        potential_parts,
     ]
     .concat())
 }
@@ -639,57 +697,131 @@ impl Emitter<'_> {
         Ok(out)
     }
 
-    /// The force terms, one block per effect group, each named by its effects.
-    fn force_body(&self) -> Result<String, Diagnostic> {
+    /// The force terms, one group per effect combination, each named by its effects.
+    fn force_term_groups(&self) -> Result<Vec<Group>, Diagnostic> {
         let lay = self.lay;
-        let mut body = String::new();
+        let mut groups = Vec::new();
         for (mask, ks) in group_by_mask(lay, false) {
+            let mut comment = String::new();
             if mask != 0 {
                 let names: Vec<&str> = (0..lay.effects.len())
                     .filter(|b| mask & (1 << b) != 0)
                     .map(|b| self.model.name(lay.effects[b]))
                     .collect();
-                let _ = writeln!(body, "// {}", names.join(" + "));
+                let _ = writeln!(comment, "// {}", names.join(" + "));
             }
-            body.push_str(&Self::group_open(mask));
-            body.push_str(&self.counter("forces", mask));
-            for k in ks {
-                body.push_str(&self.term(k)?);
-            }
-            body.push_str("}\n");
+            let terms = ks.iter().map(|k| self.term(*k)).collect::<Result<_, _>>()?;
+            groups.push(Group {
+                comment,
+                mask,
+                counter: self.counter("forces", mask),
+                terms,
+            });
         }
-        Ok(body)
+        Ok(groups)
     }
 
-    /// The Jacobians' body and, when every static term is polynomial in q, the closed-form
-    /// potential's (None: a static sine or cosine term, for which the trait's line
-    /// integral serves).
-    fn jacobian_and_potential_bodies(&self) -> Result<(String, Option<String>), Diagnostic> {
+    /// The Jacobians' groups and, when every static term is polynomial in q, the
+    /// closed-form potential's (None: a static sine or cosine term, for which the trait's
+    /// line integral serves).
+    fn jacobian_and_potential_groups(
+        &self,
+    ) -> Result<(Vec<Group>, Option<Vec<Group>>), Diagnostic> {
         let lay = self.lay;
-        let mut jac = String::new();
-        let mut pot = String::new();
+        let mut jac = Vec::new();
+        let mut pot = Vec::new();
         let mut polynomial = true;
         for (mask, ks) in group_by_mask(lay, false) {
-            let open = Self::group_open(mask);
-            jac.push_str(&open);
-            jac.push_str(&self.counter("force_jacobians", mask));
-            pot.push_str(&open);
+            let mut j = Group {
+                comment: String::new(),
+                mask,
+                counter: self.counter("force_jacobians", mask),
+                terms: Vec::new(),
+            };
+            let mut v = Group {
+                comment: String::new(),
+                mask,
+                counter: String::new(),
+                terms: Vec::new(),
+            };
             for k in ks {
                 let t = &lay.terms[k];
-                jac.push_str(&jacobian_code(lay, k, t, self.model).map_err(|d| self.at_row(t, d))?);
+                j.terms
+                    .push(jacobian_code(lay, k, t, self.model).map_err(|d| self.at_row(t, d))?);
                 if is_static_trigonometric(t) {
                     polynomial = false;
                 }
                 if let Some(code) =
                     potential_code(lay, k, t, self.model).map_err(|d| self.at_row(t, d))?
                 {
-                    pot.push_str(&code);
+                    v.terms.push(code);
                 }
             }
-            jac.push_str("}\n");
-            pot.push_str("}\n");
+            jac.push(j);
+            pot.push(v);
         }
         Ok((jac, polynomial.then_some(pot)))
+    }
+
+    /// One evaluating function's body from its groups, and the items it calls. A body up
+    /// to [`SPLIT_BYTES`] stays inline, as one function. A larger one is cut, in term
+    /// order, into parts of about [`PART_BYTES`], each a non-inlined function in a module
+    /// of its own: rustc's borrow checker and LLVM grow faster than linearly with one
+    /// function's size (the torsion arm's 120 kB Jacobian spent 11 s in borrow checking
+    /// alone), and separate modules land in separate codegen units, which build in
+    /// parallel. The parts run in the original order on the same accumulators, so the
+    /// results are the same bits.
+    fn split_body(&self, groups: &[Group], part: &Part) -> (String, String) {
+        let whole: usize = groups.iter().map(Group::len).sum();
+        if whole <= SPLIT_BYTES {
+            let body = groups
+                .iter()
+                .map(|g| g.wrap(&g.terms.concat(), true))
+                .collect();
+            return (body, String::new());
+        }
+        let mut parts: Vec<String> = Vec::new();
+        let mut current = String::new();
+        for g in groups {
+            let mut first = true;
+            let mut piece = String::new();
+            for t in &g.terms {
+                let started = !current.is_empty() || !piece.is_empty();
+                if started && current.len() + piece.len() + t.len() > PART_BYTES {
+                    if !piece.is_empty() {
+                        current.push_str(&g.wrap(&piece, first));
+                        first = false;
+                        piece.clear();
+                    }
+                    parts.push(std::mem::take(&mut current));
+                }
+                piece.push_str(t);
+            }
+            if !piece.is_empty() || first {
+                current.push_str(&g.wrap(&piece, first));
+            }
+        }
+        if !current.is_empty() {
+            parts.push(current);
+        }
+        let mut body = String::new();
+        let mut items = String::new();
+        for (i, code) in parts.iter().enumerate() {
+            let module = format!("__{}_{}_{i}", self.name, part.function);
+            let _ = writeln!(
+                items,
+                "#[doc(hidden)]\n#[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, non_snake_case, unused_parens)]\nmod {module} {{\n#[inline(never)]\npub(super) fn run({}){} {{\n{code}{}}}\n}}",
+                part.params,
+                if part.returns_v { " -> f64" } else { "" },
+                if part.returns_v { "v\n" } else { "" },
+            );
+            if part.returns_v {
+                let _ = writeln!(body, "v = {module}::run({});", part.args);
+            } else {
+                let _ = writeln!(body, "{module}::run({});", part.args);
+            }
+        }
+        (body, items)
     }
 
     fn struct_decl(&self) -> String {
@@ -1069,6 +1201,47 @@ impl {name} {{
             groups = groups.join(",\n"),
             mass_groups = mass_groups.join(", ")
         )
+    }
+
+    /// The parts of a split `forces`: the state as the function has bound it.
+    fn forces_part(&self) -> Part {
+        let dim = self.lay.dim;
+        Part {
+            function: "forces",
+            params: format!(
+                "t: f64, q: &[f64; {dim}], u: &[f64; {dim}], inputs: &[f64], frac: &[f64; {dim}], on: u64, c: &[f64; {nc}], tb: &[f64; {nf}], f: &mut [f64; {dim}]",
+                nc = self.lay.terms.len(),
+                nf = self.lay.flat_len()
+            ),
+            args: "t, q, u, inputs, frac, on, c, tb, f",
+            returns_v: false,
+        }
+    }
+
+    fn jacobians_part(&self) -> Part {
+        Part {
+            function: "force_jacobians",
+            params: format!(
+                "t: f64, q: &[f64], u: &[f64], inputs: &[f64], frac: &[f64], on: u64, c: &[f64; {nc}], tb: &[f64; {nf}], dfdq: &mut [f64], dfdu: &mut [f64], dfdfrac: &mut [f64]",
+                nc = self.lay.terms.len(),
+                nf = self.lay.flat_len()
+            ),
+            args: "t, q, u, inputs, frac, on, c, tb, dfdq, dfdu, dfdfrac",
+            returns_v: false,
+        }
+    }
+
+    fn potential_part(&self) -> Part {
+        Part {
+            function: "potential_energy",
+            params: format!(
+                "q: &[f64], on: u64, c: &[f64; {nc}], tb: &[f64; {nf}], mut v: f64",
+                nc = self.lay.terms.len(),
+                nf = self.lay.flat_len()
+            ),
+            args: "q, on, c, tb, v",
+            returns_v: true,
+        }
     }
 
     /// The `let c` and `let tb` bindings every evaluating function starts with: the

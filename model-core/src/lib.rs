@@ -8,3 +8,4 @@ pub mod catalog;
 pub mod modal;
 pub mod model;
 pub mod modes;
+pub mod terms;

@@ -364,6 +364,9 @@ pub enum ModelError {
     },
     #[error("modal tables: {0}")]
     Modes(#[from] ModesError),
+    /// Generated data that does not parse: an emitter bug, not an input error.
+    #[error("term table: malformed at word {0}")]
+    TermTable(usize),
 }
 
 /// Where the forces are evaluated: time, coordinates q, rates u, the inputs, `frac` =

@@ -414,15 +414,7 @@ impl Model for InterpretedModel {
                     .iter()
                     .fold(0.0_f64, |a, b| a.max(b.abs()))
             };
-            let scale = top(&kept);
-            let v = top(&value);
-            *r = if scale > 0.0 {
-                v / scale
-            } else if v == 0.0 {
-                0.0
-            } else {
-                f64::INFINITY
-            };
+            *r = model_runtime::terms::ratio(top(&value), top(&kept));
         }
         Ok(())
     }

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use model_gen::algebra::expr::coef_f64;
 use model_gen::codegen::emit::effect_needs;
-use model_gen::codegen::layout::{layout, Layout, Variant as GenVariant};
+use model_gen::codegen::layout::{layout, layout_part, Layout, Variant as GenVariant};
 use model_gen::codegen::registry::{runtime_decl, RuntimeDecl};
 use model_gen::mechanics::model::SymKind;
 use model_gen::syntax::diagnostic::render_all;
@@ -50,7 +50,7 @@ pub struct PreviewSpec {
     /// The dropped terms, each named with its rule's location, for the validity monitor.
     pruned: Vec<(PrunedTerm, ModalModel)>,
     /// Dropped terms the monitor cannot evaluate: not projected on the modes (more modal
-    /// amplitudes than a term may have) or not laid out (an acceleration times a rate).
+    /// amplitudes than a term may have) or not laid out.
     pub pruned_unevaluated: usize,
     /// The spec's file name, for messages.
     shown: String,
@@ -85,7 +85,7 @@ impl PreviewSpec {
         let (parts, unprojected) = model_gen::codegen::pruned::pruned_parts(&dv);
         let unlaid = parts
             .iter()
-            .filter(|p| layout(&dv.model, &p.modal, &any_variant(&p.modal, &dv)).is_err())
+            .filter(|p| layout_part(&dv.model, &p.modal, &any_variant(&p.modal, &dv)).is_err())
             .count();
         let pruned = parts
             .into_iter()
@@ -277,13 +277,13 @@ impl PreviewSpec {
         for (f, n) in &modes {
             variant.modes.insert(f.clone(), *n);
         }
-        // A dropped term the layout cannot take (an acceleration times a rate: no mass
-        // matrix has it) is left out, counted in `pruned_unevaluated`.
+        // A dropped term the layout cannot take is left out, counted in
+        // `pruned_unevaluated`.
         let parts = self
             .pruned
             .iter()
             .filter_map(|(term, mm)| {
-                layout(&self.dv.model, mm, &variant)
+                layout_part(&self.dv.model, mm, &variant)
                     .ok()
                     .map(|l| (term.clone(), l))
             })

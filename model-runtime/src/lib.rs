@@ -16,4 +16,4 @@ pub mod study;
 
 // The interface the generated models compile against lives in model-core (so the models
 // do not depend on the driver); its paths stay available here.
-pub use model_core::{modal, model, modes};
+pub use model_core::{modal, model, modes, terms};

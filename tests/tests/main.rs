@@ -11,6 +11,7 @@ mod foreshortening_spinup;
 mod frequencies;
 mod generated_vs_interpreted;
 mod hard_gaps;
+mod hard_pruned;
 mod issue15_inputs;
 mod kane_vs_lagrange;
 mod mass_matrix;

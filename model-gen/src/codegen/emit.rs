@@ -16,7 +16,7 @@ use std::fmt::Write;
 
 // --------------------------------------------------------------------------- code
 
-fn f64_lit(x: f64) -> String {
+pub(crate) fn f64_lit(x: f64) -> String {
     let s = format!("{x:?}");
     if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
         format!("{s}_f64")
@@ -26,7 +26,7 @@ fn f64_lit(x: f64) -> String {
 }
 
 /// A parameter-only expression as Rust, reading parameter k as `p[k]`.
-fn param_expr(lay: &Layout, e: &Expr) -> Result<String, Diagnostic> {
+pub(crate) fn param_expr(lay: &Layout, e: &Expr) -> Result<String, Diagnostic> {
     if e.is_zero() {
         return Ok("0.0_f64".into());
     }
@@ -475,7 +475,7 @@ fn spec_code(t: &TableSpec) -> String {
     )
 }
 
-fn rust_str(s: &str) -> String {
+pub(crate) fn rust_str(s: &str) -> String {
     format!("{s:?}")
 }
 
@@ -486,6 +486,8 @@ fn doc_text(s: &str) -> String {
         .map(|c| if c.is_control() { ' ' } else { c })
         .collect()
 }
+
+const RT: &str = "::model_runtime";
 
 /// Rust source of the model type `name` for one variant. `spec_path` is included with
 /// `include_str!` so that editing the spec rebuilds.
@@ -501,9 +503,11 @@ pub fn emit(
     spec_path: Option<&str>,
 ) -> Result<String, Diagnostic> {
     let model = &dv.model;
-    let lay = layout(model, mm, variant)?;
+    let mut lay = layout(model, mm, variant)?;
+    // The validity monitor's dropped terms; appends their tables to the layout's.
+    let pruned = super::pruned_code::pruned_functions(dv, &mut lay, variant, spec_path, RT);
     let e = Emitter {
-        rt: "::model_runtime",
+        rt: RT,
         name,
         model,
         lay: &lay,
@@ -518,7 +522,7 @@ pub fn emit(
         e.inherent_impl(spec_path, &coefs, &mass, &payloads),
         e.params_struct(),
         e.group_costs(),
-        e.model_impl(&mass, &forces, &jacobians, potential.as_deref()),
+        e.model_impl(&mass, &forces, &jacobians, potential.as_deref(), &pruned),
     ]
     .concat())
 }
@@ -1269,6 +1273,7 @@ impl {name} {{
         forces: &str,
         jacobians: &str,
         potential: Option<&str>,
+        pruned: &str,
     ) -> String {
         format!(
             r#"
@@ -1277,6 +1282,7 @@ impl {rt}::model::Model for {name} {{
 {jacobians}
 {potential}
 {tip}
+{pruned}
 {accessors}
 {mass}
 {forces}

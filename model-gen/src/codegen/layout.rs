@@ -110,6 +110,26 @@ impl Layout {
 
 /// Lay out the reduced model for a variant.
 pub fn layout(model: &Model, mm: &ModalModel, variant: &Variant) -> Result<Layout, Diagnostic> {
+    layout_with(model, mm, variant, false)
+}
+
+/// [`layout`] for terms that are only evaluated, never integrated (the validity monitor's
+/// dropped terms): an acceleration may be multiplied by rates, inputs or damping there
+/// (the payload's `dot(theta)*ddot(v')@L*w'@L^2`), which no mass matrix could hold.
+pub fn layout_part(
+    model: &Model,
+    mm: &ModalModel,
+    variant: &Variant,
+) -> Result<Layout, Diagnostic> {
+    layout_with(model, mm, variant, true)
+}
+
+fn layout_with(
+    model: &Model,
+    mm: &ModalModel,
+    variant: &Variant,
+    evaluated_only: bool,
+) -> Result<Layout, Diagnostic> {
     let mut off = 0;
     let mut coords = Vec::new();
     for c in &mm.coordinates {
@@ -242,6 +262,7 @@ pub fn layout(model: &Model, mm: &ModalModel, variant: &Variant) -> Result<Layou
                 None => None,
             };
             if accel.is_some()
+                && !evaluated_only
                 && time.iter().any(|f| {
                     matches!(
                         f,

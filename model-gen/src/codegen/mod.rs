@@ -9,6 +9,7 @@ pub mod kind;
 pub mod layout;
 pub mod ops;
 pub mod pruned;
+mod pruned_code;
 pub mod registry;
 pub mod tip;
 mod validity;

@@ -40,6 +40,15 @@ const STATIONS: usize = 32;
 /// 5 %; the skipped samples are counted in `pruned_samples`).
 pub const PRUNED_BUDGET: f64 = 0.02;
 
+/// A sample whose deflection, as a share of its bound, is above [`PEAK_FROM`] and
+/// [`PEAK_STEP`] times the largest at an evaluated sample is evaluated whatever the budget:
+/// the terms the ordering drops for being nonlinear in the deflections peak where the
+/// deflection does, and the budget alone, a share of a fast compiled run's wall time,
+/// skipped the peak in one run of three (`large_torque`, tests/tests/hard_pruned.rs). At
+/// most ln(blow-up / PEAK_FROM) / ln(PEAK_STEP) such samples (151 for the arm: 17 ms).
+pub const PEAK_FROM: f64 = 0.5;
+pub const PEAK_STEP: f64 = 1.02;
+
 /// The largest ratio of one pruned term so far, and its first crossing of the bound.
 #[derive(Debug, Clone, Copy, Default)]
 struct PrunedAt {
@@ -83,6 +92,9 @@ pub(crate) struct ValidityMonitor {
     pruned_samples: u64,
     pruned_wall: Duration,
     started: Instant,
+    /// The largest deflection ratio at an evaluated sample, and at the latest sample.
+    pruned_peak: f64,
+    latest_peak: f64,
 }
 
 /// The summary's `validity` object.
@@ -210,6 +222,8 @@ impl ValidityMonitor {
             pruned_samples: 0,
             pruned_wall: Duration::ZERO,
             started: Instant::now(),
+            pruned_peak: 0.0,
+            latest_peak: 0.0,
         })
     }
 
@@ -221,13 +235,17 @@ impl ValidityMonitor {
         at: &crate::model::Point,
         accel: &[f64],
     ) -> Result<(), crate::model::ModelError> {
+        let (spent, run) = (
+            self.pruned_wall.as_secs_f64(),
+            self.started.elapsed().as_secs_f64(),
+        );
+        let peak = self.latest_peak > PEAK_FROM && self.latest_peak > PEAK_STEP * self.pruned_peak;
         if self.pruned.is_empty()
-            || (self.pruned_samples > 0
-                && self.pruned_wall.as_secs_f64()
-                    > PRUNED_BUDGET * self.started.elapsed().as_secs_f64())
+            || (self.pruned_samples > 0 && !peak && spent > PRUNED_BUDGET * run)
         {
             return Ok(());
         }
+        self.pruned_peak = self.pruned_peak.max(self.latest_peak);
         let start = Instant::now();
         model.pruned_ratios(at, accel, &mut self.ratios)?;
         let terms = model.pruned_terms();
@@ -253,6 +271,8 @@ impl ValidityMonitor {
     /// One sample at time t with the full coordinate vector q.
     pub fn sample(&mut self, t: f64, q: &[f64]) {
         let start = Instant::now();
+        // The largest ratio of a field's deflection to its bound at this sample.
+        let mut latest = 0.0_f64;
         for (k, p) in self.probes.iter().enumerate() {
             let Some(qf) = q.get(p.offset..p.offset + p.count) else {
                 continue;
@@ -281,6 +301,7 @@ impl ValidityMonitor {
             if self.max[k].is_none_or(|m| best.ratio > m.ratio) {
                 self.max[k] = Some(best);
             }
+            latest = latest.max(best.ratio / p.bound);
             if best.ratio > p.bound && self.first_beyond[k].is_none() {
                 self.first_beyond[k] = Some(best);
             }
@@ -288,6 +309,7 @@ impl ValidityMonitor {
                 self.blown_up = Some((k, best));
             }
         }
+        self.latest_peak = latest;
         self.samples += 1;
         self.wall += start.elapsed();
     }

@@ -481,7 +481,7 @@ pub trait Model: Send + Sync {
     }
 
     /// The dropped terms [`Model::pruned_ratios`] evaluates; empty when the model cannot
-    /// (generated models carry no pruned terms, to stay lean: docs/hard-cases.md).
+    /// (generated models carry them as term tables, `crate::terms`: docs/hard-cases.md).
     fn pruned_terms(&self) -> &[PrunedTerm] {
         &[]
     }

@@ -254,34 +254,68 @@ pub fn ratio(value: f64, scale: f64) -> f64 {
     }
 }
 
-/// The dropped terms' names as the monitor shows them, each rule followed by its place in
-/// the spec (`file:line:col`, from the rule's byte offset in `source`) when known.
-/// `terms`: (equation, term, index into `rules`, offset of the rule); every term has the
-/// spec's `bound` (epsilon²).
-pub fn named(
-    terms: &[(&str, &str, usize, Option<usize>)],
-    rules: &[&str],
-    bound: f64,
-    source: &str,
-    file: &str,
-) -> Vec<PrunedTerm> {
+/// The dropped terms' names as the monitor shows them: (equation, term, index into
+/// `rules`, each rule with its place in the spec); every term has the spec's `bound`
+/// (epsilon²).
+pub fn named(terms: &[(&str, &str, usize)], rules: &[&str], bound: f64) -> Vec<PrunedTerm> {
     terms
         .iter()
-        .map(|(equation, term, rule, offset)| {
-            let rule = rules.get(*rule).copied().unwrap_or("");
-            let at = match offset {
-                Some(o) if !source.is_empty() && *o < source.len() => {
-                    let (line, col) = source_diagnostics::line_col(source, *o);
-                    format!(" ({file}:{line}:{col})")
-                }
-                _ => String::new(),
-            };
-            PrunedTerm {
-                equation: equation.to_string(),
-                term: term.to_string(),
-                rule: format!("{rule}{at}"),
-                bound,
-            }
+        .map(|(equation, term, rule)| PrunedTerm {
+            equation: equation.to_string(),
+            term: term.to_string(),
+            rule: rules.get(*rule).copied().unwrap_or("").to_string(),
+            bound,
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three terms on a state (θ, a₁, a₂), evaluated by hand: a field term
+    /// 2 Σ_j T_ij a_j θ̇ (T = [[1, 2], [3, 4]]), and in θ's row 5 sin θ and −5 θ, whose
+    /// magnitudes add where their values cancel.
+    #[test]
+    fn shares_match_a_hand_evaluation() {
+        #[rustfmt::skip]
+        let code = [
+            1, 1, 0, 0, 0, 2, 2, 2, 2, Q, 1, 2, U, 0, 0,
+            0, 0, 1, 4, 0, 0, 1, SIN, 0, 1,
+            0, 0, 2, 4, 1, 0, 1, Q, 0, 0,
+        ];
+        let terms = Terms {
+            code: &code,
+            args: &[1.0, 1.0, 0.0],
+            c: &[2.0, 1.0, -1.0],
+            tb: &[1.0, 2.0, 3.0, 4.0, 5.0],
+        };
+        let (q, u) = ([0.5, 2.0, 3.0], [3.0, 0.0, 0.0]);
+        let at = Point {
+            t: 0.0,
+            q: &q,
+            u: &u,
+            inputs: &[],
+            frac: &[0.0; 3],
+            effects: 1,
+        };
+        let (mut value, mut magnitude) = (vec![0.0; 3], vec![0.0; 3]);
+        shares(&terms, &at, &[0.0; 3], &mut value, &mut magnitude).unwrap();
+        let s = 5.0 * 0.5_f64.sin();
+        assert_eq!(value, vec![s - 2.5, 48.0, 108.0]);
+        assert_eq!(magnitude, vec![s + 2.5, 48.0, 108.0]);
+        // The third term's effect off: only the sine is left in θ's row.
+        let off = Point { effects: 0, ..at };
+        let (mut value, mut magnitude) = (vec![0.0; 3], vec![0.0; 3]);
+        shares(&terms, &off, &[0.0; 3], &mut value, &mut magnitude).unwrap();
+        assert_eq!(value[0], s);
+        // A truncated table is an error, not a panic.
+        let cut = Terms {
+            code: &code[..20],
+            ..terms
+        };
+        assert!(shares(&cut, &at, &[0.0; 3], &mut value, &mut magnitude).is_err());
+        assert_eq!(ratio(0.0, 0.0), 0.0);
+        assert_eq!(ratio(1.0, 0.0), f64::INFINITY);
+    }
 }

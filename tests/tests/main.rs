@@ -12,6 +12,7 @@ mod frequencies;
 mod generated_vs_interpreted;
 mod hard_gaps;
 mod hard_pruned;
+mod hard_stiff12;
 mod issue15_inputs;
 mod kane_vs_lagrange;
 mod mass_matrix;

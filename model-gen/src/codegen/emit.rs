@@ -504,6 +504,7 @@ pub fn emit(
 ) -> Result<String, Diagnostic> {
     let model = &dv.model;
     let mut lay = layout(model, mm, variant)?;
+    let kept_tables = lay.tables.len();
     // The validity monitor's dropped terms; appends their tables to the layout's.
     let pruned = super::pruned_code::pruned_functions(dv, &mut lay, variant, spec_path, RT);
     let e = Emitter {
@@ -511,6 +512,7 @@ pub fn emit(
         name,
         model,
         lay: &lay,
+        kept_tables,
     };
     let coefs = e.coefficients()?;
     let mass = e.mass_bodies()?;
@@ -534,6 +536,8 @@ struct Emitter<'a> {
     name: &'a str,
     model: &'a Model,
     lay: &'a Layout,
+    /// The model's own tables; the validity monitor's follow them.
+    kept_tables: usize,
 }
 
 /// The mass matrix's terms: the constant part, per effect group, formed once at
@@ -889,7 +893,7 @@ impl {name} {{
             bases.push(basis.build_field(*kind, *n, length, *payload)?);
         }}
         let refs: Vec<&dyn {rt}::modes::AdmissibleFunctions> = bases.iter().map(|b| b.as_ref() as &dyn {rt}::modes::AdmissibleFunctions).collect();
-        let tb = {rt}::modal::compute_tables(&Self::table_specs(), &refs)?;
+        {compute}
         Self::with_tables_for(p, tb, payloads)
     }}
 
@@ -980,6 +984,23 @@ impl {name} {{
             nflat = lay.flat_len(),
             mass_const = mass.constant,
             payloads = payloads,
+            compute = self.compute_tables_code(),
+        )
+    }
+
+    /// `let tb = ...` in `new`: the validity monitor's tables on a quadrature of their own
+    /// (`compute_tables` fits one rule to all it is given), so the model's own tables are
+    /// bit for bit those of a build without them.
+    fn compute_tables_code(&self) -> String {
+        let rt = self.rt;
+        if self.kept_tables == self.lay.tables.len() {
+            return format!("let tb = {rt}::modal::compute_tables(&Self::table_specs(), &refs)?;");
+        }
+        format!(
+            "let specs = Self::table_specs();
+                     let mut tb = {rt}::modal::compute_tables(&specs[..{k}], &refs)?;
+                     tb.extend({rt}::modal::compute_tables(&specs[{k}..], &refs)?);",
+            k = self.kept_tables
         )
     }
 

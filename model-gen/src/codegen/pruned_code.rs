@@ -150,6 +150,12 @@ pub(crate) fn pruned_functions(
             None => return String::new(),
         }
     }
+    // The spec the model includes, for the rules' places (none without a readable path).
+    let source = spec_path.and_then(|p| std::fs::read_to_string(p).ok());
+    let file = spec_path
+        .and_then(|p| std::path::Path::new(p).file_name())
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let (mut pruned, mut spans, mut names, mut ncoef) = (Vec::new(), Vec::new(), Vec::new(), 0);
     let mut rules: Vec<String> = Vec::new();
     for (part, pl, _, tables) in &laid {
@@ -172,26 +178,30 @@ pub(crate) fn pruned_functions(
             pruned.len(),
             pl.row_offset(row)
         ));
-        let rule = match rules.iter().position(|r| r == &part.rule) {
+        // The place as `file:line:col`, not a byte offset: an edit earlier on the rule's
+        // line or before it (a parameter's default) changes nothing here.
+        let place = match (&source, part.span) {
+            (Some(src), Some(span)) => {
+                let (line, col) = source_diagnostics::line_col(src, span.start);
+                format!(" ({file}:{line}:{col})")
+            }
+            _ => String::new(),
+        };
+        let text = format!("{}{place}", part.rule);
+        let rule = match rules.iter().position(|r| r == &text) {
             Some(k) => k,
             None => {
-                rules.push(part.rule.clone());
+                rules.push(text);
                 rules.len() - 1
             }
         };
         names.push(format!(
-            "({}, {}, {rule}, {})",
+            "({}, {}, {rule})",
             rust_str(&part.equation),
             rust_str(&part.term),
-            part.span
-                .map_or("None".to_string(), |s| format!("Some({})", s.start)),
         ));
     }
     let coefs: Vec<String> = laid.iter().flat_map(|(_, _, c, _)| c.clone()).collect();
-    let file = spec_path
-        .and_then(|p| std::path::Path::new(p).file_name())
-        .map(|f| f.to_string_lossy().into_owned())
-        .unwrap_or_default();
     let args: Vec<String> = args.iter().map(|a| f64_lit(*a)).collect();
     let mut s = String::new();
     let _ = write!(
@@ -200,7 +210,7 @@ pub(crate) fn pruned_functions(
     fn pruned_terms(&self) -> &[{rt}::model::PrunedTerm] {{
         static TERMS: ::std::sync::OnceLock<Vec<{rt}::model::PrunedTerm>> = ::std::sync::OnceLock::new();
         const RULES: &[&str] = &[{rules}];
-        TERMS.get_or_init(|| {rt}::terms::named(&[{names}], RULES, {bound}, Self::SPEC, {file}))
+        TERMS.get_or_init(|| {rt}::terms::named(&[{names}], RULES, {bound}))
     }}
 
     fn pruned_ratios(&self, at: &{rt}::model::Point, accel: &[f64], ratios: &mut [f64]) -> Result<(), {rt}::model::ModelError> {{
@@ -222,7 +232,6 @@ pub(crate) fn pruned_functions(
             .collect::<Vec<_>>()
             .join(", "),
         bound = f64_lit(model.epsilon.powi(2)),
-        file = rust_str(&file),
         kept = words(&kept),
         pruned = words(&pruned),
         args = args.join(", "),

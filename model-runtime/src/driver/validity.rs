@@ -11,10 +11,11 @@
 //! * The energy balance's remainder (computed by the recorder) against
 //!   `max_energy_balance_error` (warning) and `blowup_energy_balance_error` (failed).
 //! * The pruned terms, where the model can evaluate them ([`Model::pruned_ratios`]: the
-//!   interpreted model can, generated models carry none), each as a ratio to its
-//!   equation's kept terms, against the spec's bound per term or `[validity]
-//!   max_pruned_ratio`. They cost a few interpreted force evaluations each, so they are
-//!   sampled: a sample is skipped while their time is above [`PRUNED_BUDGET`] of the run's.
+//!   interpreted model and generated models, through their term tables), each as a ratio
+//!   to its equation's kept terms, against the spec's bound per term or `[validity]
+//!   max_pruned_ratio`. They cost a few force evaluations each, so they are sampled: a
+//!   sample is skipped while their time is above [`PRUNED_BUDGET`] of the run's, unless
+//!   its deflection is a new peak ([`PEAK_FROM`], [`PEAK_STEP`]).
 //!
 //! It runs once per output sample, not per step: a few stations times the mode count of
 //! multiply-adds, its own wall time measured and reported (`monitor_wall_s`).
@@ -121,8 +122,7 @@ pub struct ValiditySummary {
     pub samples: u64,
     /// The largest ratio of a pruned term's generalized force to the sum of its equation's
     /// kept terms' magnitudes, when and which (`term` in equation `q` (rule, file:line:col));
-    /// null when the model carries no pruned terms (generated models: run the spec with
-    /// `--features preview`'s `--spec` to see them).
+    /// null when the model carries no pruned terms (a spec that drops nothing).
     pub max_pruned_ratio: Option<f64>,
     pub max_pruned_ratio_t: Option<f64>,
     pub max_pruned_ratio_term: Option<String>,

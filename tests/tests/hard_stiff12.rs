@@ -1,7 +1,7 @@
 //! Issue 14's "many modes: 12 per field". No compiled variant has 12 modes (each variant
 //! adds to every cold build), so the arm runs through the interpreter (`model-preview`):
 //! `scenes/hard/stiff_modes.toml` with 12 modes per field, free vibration from the first
-//! mode's shape with the top bending mode's rate kicked.
+//! mode's shape with the top bending mode's rate kicked (a tenth of the 8-mode kick).
 
 use std::path::{Path, PathBuf};
 
@@ -30,7 +30,10 @@ fn twelve_modes(text: &str, duration: f64) -> String {
         )
         .replace(
             "w_dot = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.05]",
-            &format!("w_dot = {}", vector(0.0, 0.05)),
+            // A tenth of the 8-mode scene's kick: generalized-α (ρ∞ = 0.8) removes the top
+            // mode's energy in a few steps by design, and at 0.05 that loss alone passed
+            // the energy balance's blow-up limit (1.01 of what moved).
+            &format!("w_dot = {}", vector(0.0, 0.005)),
         )
         .replace("every = 0.005", "every = 0.004")
 }

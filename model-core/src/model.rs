@@ -364,6 +364,9 @@ pub enum ModelError {
     },
     #[error("modal tables: {0}")]
     Modes(#[from] ModesError),
+    /// Generated data that does not parse: an emitter bug, not an input error.
+    #[error("term table: malformed at word {0}")]
+    TermTable(usize),
 }
 
 /// Where the forces are evaluated: time, coordinates q, rates u, the inputs, `frac` =
@@ -478,7 +481,7 @@ pub trait Model: Send + Sync {
     }
 
     /// The dropped terms [`Model::pruned_ratios`] evaluates; empty when the model cannot
-    /// (generated models carry no pruned terms, to stay lean: docs/hard-cases.md).
+    /// (generated models carry them as term tables, `crate::terms`: docs/hard-cases.md).
     fn pruned_terms(&self) -> &[PrunedTerm] {
         &[]
     }

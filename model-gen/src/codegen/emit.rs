@@ -16,7 +16,7 @@ use std::fmt::Write;
 
 // --------------------------------------------------------------------------- code
 
-fn f64_lit(x: f64) -> String {
+pub(crate) fn f64_lit(x: f64) -> String {
     let s = format!("{x:?}");
     if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
         format!("{s}_f64")
@@ -26,7 +26,7 @@ fn f64_lit(x: f64) -> String {
 }
 
 /// A parameter-only expression as Rust, reading parameter k as `p[k]`.
-fn param_expr(lay: &Layout, e: &Expr) -> Result<String, Diagnostic> {
+pub(crate) fn param_expr(lay: &Layout, e: &Expr) -> Result<String, Diagnostic> {
     if e.is_zero() {
         return Ok("0.0_f64".into());
     }
@@ -522,7 +522,7 @@ fn spec_code(t: &TableSpec) -> String {
     )
 }
 
-fn rust_str(s: &str) -> String {
+pub(crate) fn rust_str(s: &str) -> String {
     format!("{s:?}")
 }
 
@@ -533,6 +533,8 @@ fn doc_text(s: &str) -> String {
         .map(|c| if c.is_control() { ' ' } else { c })
         .collect()
 }
+
+const RT: &str = "::model_runtime";
 
 /// Rust source of the model type `name` for one variant. `spec_path` is included with
 /// `include_str!` so that editing the spec rebuilds.
@@ -548,12 +550,16 @@ pub fn emit(
     spec_path: Option<&str>,
 ) -> Result<String, Diagnostic> {
     let model = &dv.model;
-    let lay = layout(model, mm, variant)?;
+    let mut lay = layout(model, mm, variant)?;
+    let kept_tables = lay.tables.len();
+    // The validity monitor's dropped terms; appends their tables to the layout's.
+    let pruned = super::pruned_code::pruned_functions(dv, &mut lay, variant, spec_path, RT);
     let e = Emitter {
-        rt: "::model_runtime",
+        rt: RT,
         name,
         model,
         lay: &lay,
+        kept_tables,
     };
     let coefs = e.coefficients()?;
     let mass = e.mass_bodies()?;
@@ -573,7 +579,7 @@ pub fn emit(
         e.inherent_impl(spec_path, &coefs, &mass, &payloads),
         e.params_struct(),
         e.group_costs(),
-        e.model_impl(&mass, &forces, &jacobians, potential.as_deref()),
+        e.model_impl(&mass, &forces, &jacobians, potential.as_deref(), &pruned),
         force_parts,
         jacobian_parts,
         potential_parts,
@@ -588,6 +594,8 @@ struct Emitter<'a> {
     name: &'a str,
     model: &'a Model,
     lay: &'a Layout,
+    /// The model's own tables; the validity monitor's follow them.
+    kept_tables: usize,
 }
 
 /// The mass matrix's terms: the constant part, per effect group, formed once at
@@ -1017,7 +1025,7 @@ impl {name} {{
             bases.push(basis.build_field(*kind, *n, length, *payload)?);
         }}
         let refs: Vec<&dyn {rt}::modes::AdmissibleFunctions> = bases.iter().map(|b| b.as_ref() as &dyn {rt}::modes::AdmissibleFunctions).collect();
-        let tb = {rt}::modal::compute_tables(&Self::table_specs(), &refs)?;
+        {compute}
         Self::with_tables_for(p, tb, payloads)
     }}
 
@@ -1108,6 +1116,23 @@ impl {name} {{
             nflat = lay.flat_len(),
             mass_const = mass.constant,
             payloads = payloads,
+            compute = self.compute_tables_code(),
+        )
+    }
+
+    /// `let tb = ...` in `new`: the validity monitor's tables on a quadrature of their own
+    /// (`compute_tables` fits one rule to all it is given), so the model's own tables are
+    /// bit for bit those of a build without them.
+    fn compute_tables_code(&self) -> String {
+        let rt = self.rt;
+        if self.kept_tables == self.lay.tables.len() {
+            return format!("let tb = {rt}::modal::compute_tables(&Self::table_specs(), &refs)?;");
+        }
+        format!(
+            "let specs = Self::table_specs();
+                     let mut tb = {rt}::modal::compute_tables(&specs[..{k}], &refs)?;
+                     tb.extend({rt}::modal::compute_tables(&specs[{k}..], &refs)?);",
+            k = self.kept_tables
         )
     }
 
@@ -1442,6 +1467,7 @@ impl {name} {{
         forces: &str,
         jacobians: &str,
         potential: Option<&str>,
+        pruned: &str,
     ) -> String {
         format!(
             r#"
@@ -1450,6 +1476,7 @@ impl {rt}::model::Model for {name} {{
 {jacobians}
 {potential}
 {tip}
+{pruned}
 {accessors}
 {mass}
 {forces}

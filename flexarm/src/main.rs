@@ -36,6 +36,10 @@ const EXAMPLES: &[(&str, &str)] = &[
     ),
     ("rayleigh", include_str!("../../scenes/rayleigh.toml")),
     ("torsion", include_str!("../../scenes/torsion.toml")),
+    (
+        "torsion_modes",
+        include_str!("../../scenes/torsion_modes.toml"),
+    ),
 ];
 
 /// Simulate the models compiled from specs/ (`flexarm models` lists them).

@@ -517,6 +517,14 @@ pub trait Model: Send + Sync {
     fn field_kinds(&self) -> Vec<FieldKind> {
         Vec::new()
     }
+
+    /// Per field (state order), the section's radius of gyration over L its basis was
+    /// built for ([`Basis::build_field_rotary`], from the mass form's ∫φᵢ'φⱼ' term); empty
+    /// or 0: no rotary inertia (Euler–Bernoulli). With the payloads and kinds it rebuilds
+    /// the model's own basis.
+    fn field_gyrations(&self) -> Vec<f64> {
+        Vec::new()
+    }
 }
 
 /// Kinetic energy u^T M u / 2 (M from [`Model::mass`]); `m` is a `dim x dim` scratch.

@@ -92,8 +92,18 @@ pub fn field_payloads(lay: &Layout, p: &[f64], length: f64) -> Vec<TipPayload> {
         .collect()
 }
 
+/// Per field, the section's r/L its basis carries, as the generated `rotary_gyrations`
+/// reads it.
+pub fn field_gyrations(lay: &Layout, p: &[f64], length: f64) -> Vec<f64> {
+    model_gen::codegen::interpret::rotary_values(lay, p)
+        .into_iter()
+        .map(|[rho, rotary]| model_runtime::model::rotary_gyration(rho, rotary, length))
+        .collect()
+}
+
 /// [`modal_tables`], with the basis or quadrature failure as an error: each field's
-/// family from its kind, built for its tip body, as the generated `new` does.
+/// family from its kind, built for its tip body and its section's rotary inertia, as the
+/// generated `new` does.
 pub fn try_modal_tables(
     lay: &Layout,
     p: &[f64],
@@ -105,7 +115,8 @@ pub fn try_modal_tables(
         .iter()
         .zip(&lay.kinds)
         .zip(field_payloads(lay, p, length))
-        .map(|(((_, _, n), k), t)| basis.build_field(field_kind(*k), *n, length, t))
+        .zip(field_gyrations(lay, p, length))
+        .map(|((((_, _, n), k), t), s)| basis.build_field_rotary(field_kind(*k), *n, length, t, s))
         .collect::<Result<_, _>>()?;
     let refs: Vec<&dyn AdmissibleFunctions> = bases
         .iter()
@@ -271,38 +282,6 @@ impl InterpretedModel {
         Ok(self)
     }
 
-    /// The same model on each field's own eigenfunctions for the parameters it was built
-    /// with: shaft modes for second-order fields, and for a clamped beam those of its tip
-    /// body, or of the Rayleigh beam when the field's mass form has the section's rotary
-    /// inertia ∫φᵢ'φⱼ' (read off the discretized equations, as the tip body is).
-    pub fn on_own_eigenfunctions(mut self) -> Result<Self, ModelError> {
-        use model_gen::codegen::interpret::{mass_form_values, rotary_values};
-        let length = self.desc.length_parameter.map_or(1.0, |k| self.params[k]);
-        let forms = mass_form_values(&self.lay, &self.params);
-        let rotary = rotary_values(&self.lay, &self.params);
-        let mut bases: Vec<Box<dyn AdmissibleFunctions + Send + Sync>> = Vec::new();
-        for (k, (_, _, n)) in self.lay.fields.iter().enumerate() {
-            let [rho, m, j] = forms[k];
-            let payload = TipPayload::from_mass_form(rho, m, j, length);
-            let gyration =
-                model_runtime::model::rotary_gyration(rotary[k][0], rotary[k][1], length);
-            bases.push(Basis::Eigenfunctions.build_field_rotary(
-                field_kind(self.lay.kinds[k]),
-                *n,
-                length,
-                payload,
-                gyration,
-            )?);
-        }
-        let refs: Vec<&dyn AdmissibleFunctions> = bases
-            .iter()
-            .map(|b| b.as_ref() as &dyn AdmissibleFunctions)
-            .collect();
-        let specs: Vec<TableSpec> = self.lay.tables.iter().map(table_spec).collect();
-        self.tables = compute_tables(&specs, &refs)?;
-        Ok(self)
-    }
-
     /// The mass matrix, row-major, effects in `on`.
     pub fn mass_matrix(&self, q: &[f64], on: u64) -> Vec<f64> {
         interpret_mass(&self.lay, &self.params, &self.tables, &self.model, q, on)
@@ -439,5 +418,10 @@ impl Model for InterpretedModel {
 
     fn field_kinds(&self) -> Vec<FieldKind> {
         self.lay.kinds.iter().map(|k| field_kind(*k)).collect()
+    }
+
+    fn field_gyrations(&self) -> Vec<f64> {
+        let length = self.desc.length_parameter.map_or(1.0, |k| self.params[k]);
+        field_gyrations(&self.lay, &self.params, length)
     }
 }

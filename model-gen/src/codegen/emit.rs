@@ -512,10 +512,11 @@ pub fn emit(
     let mass = e.mass_bodies()?;
     let forces = e.force_body()?;
     let (jacobians, potential) = e.jacobian_and_potential_bodies()?;
-    let payloads = super::tip::payloads_code(&lay.mass_forms, e.rt, |x| param_expr(&lay, x))?;
+    let [payloads, gyrations] =
+        super::tip::basis_code(&lay.mass_forms, e.rt, |x| param_expr(&lay, x))?;
     Ok([
         e.struct_decl(),
-        e.inherent_impl(spec_path, &coefs, &mass, &payloads),
+        e.inherent_impl(spec_path, &coefs, &mass, [&payloads, &gyrations]),
         e.params_struct(),
         e.group_costs(),
         e.model_impl(&mass, &forces, &jacobians, potential.as_deref()),
@@ -831,7 +832,7 @@ impl Emitter<'_> {
         spec_path: Option<&str>,
         coefs: &[String],
         mass: &MassBodies,
-        payloads: &str,
+        [payloads, gyrations]: [&str; 2],
     ) -> String {
         let (rt, name, lay) = (self.rt, self.name, self.lay);
         let field_counts: Vec<String> = lay.fields.iter().map(|f| f.2.to_string()).collect();
@@ -880,9 +881,10 @@ impl {name} {{
         desc.validate(p)?;
         let length = {length_code};
         let payloads = Self::tip_payloads(p)?;
+        let gyrations = Self::rotary_gyrations(p)?;
         let mut bases = Vec::new();
-        for ((n, kind), payload) in Self::MODES.iter().zip(Self::FIELD_KINDS).zip(&payloads) {{
-            bases.push(basis.build_field(*kind, *n, length, *payload)?);
+        for (((n, kind), payload), gyration) in Self::MODES.iter().zip(Self::FIELD_KINDS).zip(&payloads).zip(&gyrations) {{
+            bases.push(basis.build_field_rotary(*kind, *n, length, *payload, *gyration)?);
         }}
         let refs: Vec<&dyn {rt}::modes::AdmissibleFunctions> = bases.iter().map(|b| b.as_ref() as &dyn {rt}::modes::AdmissibleFunctions).collect();
         let tb = {rt}::modal::compute_tables(&Self::table_specs(), &refs)?;
@@ -895,6 +897,14 @@ impl {name} {{
         Self::description().validate(p)?;
         let length = {length_code};
         Ok(vec![{payloads}])
+    }}
+
+    /// Per field, the section's radius of gyration over L its basis is built for (0: no
+    /// rotary inertia), from the ∫φᵢ'φⱼ' and ∫φᵢφⱼ terms of the field's mass form.
+    pub fn rotary_gyrations(p: &[f64]) -> Result<Vec<f64>, {rt}::model::ModelError> {{
+        Self::description().validate(p)?;
+        let length = {length_code};
+        Ok(vec![{gyrations}])
     }}
 
     /// Build from precomputed tables (in `table_specs()` order) on the bases `new` builds
@@ -976,6 +986,7 @@ impl {name} {{
             nflat = lay.flat_len(),
             mass_const = mass.constant,
             payloads = payloads,
+            gyrations = gyrations,
         )
     }
 
@@ -1169,6 +1180,10 @@ impl {name} {{
 
     fn field_kinds(&self) -> Vec<{rt}::model::FieldKind> {{
         Self::FIELD_KINDS.to_vec()
+    }}
+
+    fn field_gyrations(&self) -> Vec<f64> {{
+        Self::rotary_gyrations(&self.p).unwrap_or_default()
     }}
 "#,
             rt = self.rt,

@@ -57,23 +57,35 @@ pub fn mass_form(mm: &ModalModel, field: Sym) -> MassForm {
     form
 }
 
-/// The generated code's `tip_payloads`: one `TipPayload` per field with modes, from the
-/// parameter expressions `param` renders (`p[k]`).
-pub fn payloads_code(
+/// The entries of the generated code's `tip_payloads` (one `TipPayload` per field with
+/// modes) and `rotary_gyrations` (per field, r/L of the section's rotary inertia from the
+/// mass form's ∫φᵢ'φⱼ' and ∫φᵢφⱼ coefficients; a literal 0 for a field without it, so an
+/// Euler–Bernoulli spec evaluates nothing), from the parameter expressions `param`
+/// renders (`p[k]`).
+pub fn basis_code(
     forms: &[MassForm],
     rt: &str,
     mut param: impl FnMut(&Expr) -> Result<String, crate::syntax::diagnostic::Diagnostic>,
-) -> Result<String, crate::syntax::diagnostic::Diagnostic> {
-    let mut entries = Vec::new();
+) -> Result<[String; 2], crate::syntax::diagnostic::Diagnostic> {
+    let (mut payloads, mut gyrations) = (Vec::new(), Vec::new());
     for f in forms {
-        entries.push(format!(
+        payloads.push(format!(
             "{rt}::model::TipPayload::from_mass_form({}, {}, {}, length)",
             param(&f.density)?,
             param(&f.tip_mass)?,
             param(&f.tip_inertia)?
         ));
+        gyrations.push(if f.rotary.is_zero() {
+            "0.0_f64".to_string()
+        } else {
+            format!(
+                "{rt}::model::rotary_gyration({}, {}, length)",
+                param(&f.density)?,
+                param(&f.rotary)?
+            )
+        });
     }
-    Ok(entries.join(",\n"))
+    Ok([payloads.join(",\n"), gyrations.join(", ")])
 }
 
 #[cfg(test)]
@@ -103,5 +115,32 @@ mod tests {
         };
         assert_eq!(text("v"), ["-rho", "-m_tool", "-J_yaw"]);
         assert_eq!(text("w"), ["-rho", "-m_tool", "-J_pitch"]);
+    }
+
+    /// The section's rotary inertia per length is read off the mass form's ∫φᵢ'φⱼ' term:
+    /// ρIz/A for v (the section turns about j3 with v') and ρIy/A for w in the Rayleigh
+    /// arm, by hand from its `moment y^2 = rho*Iz/A`, `moment z^2 = rho*Iy/A`; nothing
+    /// for the Euler–Bernoulli arm, whose generated `rotary_gyrations` is then all zeros.
+    #[test]
+    fn the_rotary_inertia_comes_from_the_section_moments() {
+        for (spec, want) in [
+            (
+                include_str!("../../../specs/rayleigh_arm.kane"),
+                ["-rho*A^-1*Iz", "-rho*A^-1*Iy"],
+            ),
+            (include_str!("../../../specs/flexible_arm.kane"), ["0", "0"]),
+        ] {
+            let dv = crate::pipeline::derive(spec).expect("derives");
+            let mm = crate::codegen::discretize::discretize(&dv).expect("discretizes");
+            let forms: Vec<MassForm> = mm.fields.iter().map(|f| mass_form(&mm, *f)).collect();
+            let got: Vec<String> = forms
+                .iter()
+                .map(|m| expr_text(&dv.model, &m.rotary))
+                .collect();
+            assert_eq!(got, want);
+            let [_, gyrations] =
+                basis_code(&forms, "rt", |e| Ok(expr_text(&dv.model, e))).expect("code");
+            assert_eq!(gyrations.contains("rotary_gyration"), want[0] != "0");
+        }
     }
 }

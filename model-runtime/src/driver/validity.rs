@@ -155,6 +155,7 @@ impl ValidityMonitor {
         let field_coords: Vec<_> = desc.coordinates.iter().filter(|c| c.is_field).collect();
         let payloads = model.field_payloads();
         let kinds = model.field_kinds();
+        let gyrations = model.field_gyrations();
         let mut probes = Vec::new();
         for (name, fi) in &plan.fields {
             let Some(c) = field_coords.get(*fi) else {
@@ -173,8 +174,9 @@ impl ValidityMonitor {
             // values the model's tables hold: shapes of another basis would misread q.
             let payload = payloads.get(*fi).copied().unwrap_or(TipPayload::NONE);
             let kind = kinds.get(*fi).copied().unwrap_or_default();
+            let gyration = gyrations.get(*fi).copied().unwrap_or(0.0);
             let functions = basis
-                .build_field(kind, c.count, length, payload)
+                .build_field_rotary(kind, c.count, length, payload, gyration)
                 .map_err(|e| setup(format!("validity monitor, field `{name}`: {e}")))?;
             let table = functions
                 .eval_batch(0, &stations)

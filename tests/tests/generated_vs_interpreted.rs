@@ -2,10 +2,10 @@
 //! model (same modal tables, same parameters), at 100 random states per variant; and the
 //! generated analytic Jacobians against central differences of the generated forces.
 
+use ::models::FlexibleArmTorsion4;
 use model_gen::codegen::interpret::{interpret_forces, interpret_mass};
 use model_gen::codegen::layout::{layout, Variant};
 use model_runtime::model::{Basis, Model};
-use ::models::FlexibleArmTorsion4;
 use workspace_tests::models::*;
 use workspace_tests::*;
 

@@ -1239,45 +1239,48 @@ impl {name} {{
         )
     }
 
-    /// The parts of a split `forces`: the state as the function has bound it.
-    fn forces_part(&self) -> Part {
-        let dim = self.lay.dim;
+    /// How the parts of a split function take their arguments: the state as the function
+    /// has bound it (`state`), the fixed-size coefficients and tables, then `out`.
+    fn part(&self, function: &'static str, state: &str, out: &str, args: &'static str) -> Part {
         Part {
-            function: "forces",
+            function,
             params: format!(
-                "t: f64, q: &[f64; {dim}], u: &[f64; {dim}], inputs: &[f64], frac: &[f64; {dim}], on: u64, c: &[f64; {nc}], tb: &[f64; {nf}], f: &mut [f64; {dim}]",
+                "{state}, c: &[f64; {nc}], tb: &[f64; {nf}], {out}",
                 nc = self.lay.terms.len(),
                 nf = self.lay.flat_len()
             ),
-            args: "t, q, u, inputs, frac, on, c, tb, f",
-            returns_v: false,
+            args,
+            returns_v: function == "potential_energy",
         }
+    }
+
+    fn forces_part(&self) -> Part {
+        let dim = self.lay.dim;
+        self.part(
+            "forces",
+            &format!("t: f64, q: &[f64; {dim}], u: &[f64; {dim}], inputs: &[f64], frac: &[f64; {dim}], on: u64"),
+            &format!("f: &mut [f64; {dim}]"),
+            "t, q, u, inputs, frac, on, c, tb, f",
+        )
     }
 
     fn jacobians_part(&self) -> Part {
-        Part {
-            function: "force_jacobians",
-            params: format!(
-                "t: f64, q: &[f64], u: &[f64], inputs: &[f64], frac: &[f64], on: u64, c: &[f64; {nc}], tb: &[f64; {nf}], dfdq: &mut [f64], dfdu: &mut [f64], dfdfrac: &mut [f64]",
-                nc = self.lay.terms.len(),
-                nf = self.lay.flat_len()
-            ),
-            args: "t, q, u, inputs, frac, on, c, tb, dfdq, dfdu, dfdfrac",
-            returns_v: false,
-        }
+        self.part(
+            "force_jacobians",
+            "t: f64, q: &[f64], u: &[f64], inputs: &[f64], frac: &[f64], on: u64",
+            "dfdq: &mut [f64], dfdu: &mut [f64], dfdfrac: &mut [f64]",
+            "t, q, u, inputs, frac, on, c, tb, dfdq, dfdu, dfdfrac",
+        )
     }
 
+    /// The potential's parts take and return its running sum `v`.
     fn potential_part(&self) -> Part {
-        Part {
-            function: "potential_energy",
-            params: format!(
-                "q: &[f64], on: u64, c: &[f64; {nc}], tb: &[f64; {nf}], mut v: f64",
-                nc = self.lay.terms.len(),
-                nf = self.lay.flat_len()
-            ),
-            args: "q, on, c, tb, v",
-            returns_v: true,
-        }
+        self.part(
+            "potential_energy",
+            "q: &[f64], on: u64",
+            "mut v: f64",
+            "q, on, c, tb, v",
+        )
     }
 
     /// The `let c` and `let tb` bindings every evaluating function starts with: the

@@ -4,10 +4,11 @@
 //! computed once at construction, each effect's terms sit behind one mask test, and the
 //! modal constants are tables computed once per parameter set.
 
-use crate::algebra::expr::{coef_f64, Atom, Expr, Sym};
+use crate::algebra::expr::{coef_f64, Atom, Sym};
 use crate::codegen::discretize::{ModalModel, Row, Shape, TableFactor, TimeFactor};
 use crate::codegen::layout::{err, layout, Column, LaidTerm, Layout, TableSpec, Variant};
 use crate::codegen::ops::{term_ops, Ops};
+use crate::codegen::rust_text::{f64_lit, param_expr, rust_str};
 use crate::mechanics::model::{Model, SymKind};
 use crate::pipeline::Derivation;
 use crate::syntax::diagnostic::Diagnostic;
@@ -15,46 +16,6 @@ use std::collections::BTreeMap;
 use std::fmt::Write;
 
 // --------------------------------------------------------------------------- code
-
-pub(crate) fn f64_lit(x: f64) -> String {
-    let s = format!("{x:?}");
-    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
-        format!("{s}_f64")
-    } else {
-        format!("{s}.0_f64")
-    }
-}
-
-/// A parameter-only expression as Rust, reading parameter k as `p[k]`.
-pub(crate) fn param_expr(lay: &Layout, e: &Expr) -> Result<String, Diagnostic> {
-    if e.is_zero() {
-        return Ok("0.0_f64".into());
-    }
-    let mut parts = Vec::new();
-    for (m, c) in &e.terms {
-        let mut s = f64_lit(coef_f64(c));
-        for (a, p) in &m.0 {
-            match a {
-                Atom::Const(sym) => {
-                    let k = lay
-                        .params
-                        .iter()
-                        .position(|x| x == sym)
-                        .ok_or_else(|| err("unknown parameter"))?;
-                    s.push_str(&if *p == 1 {
-                        format!(" * p[{k}]")
-                    } else {
-                        format!(" * p[{k}].powi({p})")
-                    });
-                }
-                Atom::Marker(_) => {}
-                _ => return Err(err("a coefficient depends on more than parameters")),
-            }
-        }
-        parts.push(format!("({s})"));
-    }
-    Ok(parts.join(" + "))
-}
 
 /// Entry of a term's table in the flat table array (`tb`, a fixed-size array reference, so
 /// the compiler drops bounds checks for constant loop bounds).
@@ -520,10 +481,6 @@ fn spec_code(t: &TableSpec) -> String {
             .join(", "),
         factors.join(", ")
     )
-}
-
-pub(crate) fn rust_str(s: &str) -> String {
-    format!("{s:?}")
 }
 
 /// Spec text for a `///` comment: rustc refuses control characters there (a bare carriage

@@ -11,5 +11,6 @@ pub mod ops;
 pub mod pruned;
 mod pruned_code;
 pub mod registry;
+mod rust_text;
 pub mod tip;
 mod validity;

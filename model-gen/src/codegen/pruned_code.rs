@@ -7,8 +7,8 @@
 
 use crate::algebra::expr::{coef_f64, Atom};
 use crate::codegen::discretize::{Row, TimeFactor};
-use crate::codegen::emit::{f64_lit, param_expr, rust_str};
 use crate::codegen::layout::{layout_part, Column, LaidTerm, Layout, Variant};
+use crate::codegen::rust_text::{f64_lit, param_expr, rust_str};
 use crate::pipeline::Derivation;
 use std::fmt::Write;
 

@@ -5,6 +5,60 @@ use std::path::Path;
 
 use model_runtime::driver::{self, RunOptions};
 
+/// A CSV with a header row of channel names and rows of numbers, as the driver writes
+/// `timeseries.csv` and `scenes/reference/` holds: read here, separately from the
+/// program's own readers.
+pub struct Csv {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Csv {
+    /// Read `path`, panicking with its name on a missing file, column or number.
+    pub fn read(path: &Path) -> Csv {
+        let text = std::fs::read_to_string(path)
+            .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+        let mut lines = text.lines();
+        let header = lines
+            .next()
+            .unwrap_or_else(|| panic!("{}: no header", path.display()))
+            .split(',')
+            .map(str::to_string)
+            .collect();
+        let rows = lines
+            .map(|l| {
+                l.split(',')
+                    .map(|x| {
+                        x.parse()
+                            .unwrap_or_else(|_| panic!("not a number: {x} in {l}"))
+                    })
+                    .collect()
+            })
+            .collect();
+        Csv { header, rows }
+    }
+
+    /// Index of a column, panicking with the header when there is none.
+    pub fn index(&self, name: &str) -> usize {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header))
+    }
+
+    /// One column's values.
+    pub fn column(&self, name: &str) -> Vec<f64> {
+        let j = self.index(name);
+        self.rows.iter().map(|r| r[j]).collect()
+    }
+
+    /// (t, value) of one column.
+    pub fn history(&self, name: &str) -> Vec<(f64, f64)> {
+        let (t, j) = (self.index("t"), self.index(name));
+        self.rows.iter().map(|r| (r[t], r[j])).collect()
+    }
+}
+
 /// Largest |a − b| over the samples, after checking that the sample times agree.
 pub fn max_diff(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
     assert_eq!(a.len(), b.len(), "sample counts");
@@ -60,22 +114,7 @@ pub fn run_scene_8(scene: &str, model: &str, dir: &Path) -> SceneRun {
     sc.output.plots = false;
     let report = driver::run_scene(&sc, &RunOptions::default())
         .unwrap_or_else(|e| panic!("run of {scene} on {model} failed: {e}"));
-    let csv = std::fs::read_to_string(report.dir.join("timeseries.csv")).expect("timeseries.csv");
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
-    };
-    let (ct, cv) = (col("t"), col("v_tip"));
-    let v_tip = lines
-        .map(|l| {
-            let f: Vec<f64> = l.split(',').map(|x| x.parse().expect("number")).collect();
-            (f[ct], f[cv])
-        })
-        .collect();
+    let v_tip = Csv::read(&report.dir.join("timeseries.csv")).history("v_tip");
     SceneRun {
         v_tip,
         rhs_evals: report.summary.rhs_evals,

@@ -32,26 +32,14 @@ fn run(mut s: Scene, dir: &Path, columns: &[&str]) -> (Vec<Vec<f64>>, driver::Su
     let r = driver::run_scene(&s, &RunOptions::default())
         .unwrap_or_else(|e| panic!("{} failed: {e}", s.name));
     assert_eq!(r.summary.status, RunStatus::Completed);
-    let text = std::fs::read_to_string(r.dir.join("timeseries.csv")).expect("csv");
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| {
-            let v: Vec<f64> = l.split(',').map(|x| x.parse().expect("number")).collect();
-            assert!(v.iter().all(|x| x.is_finite()), "non-finite value: {l}");
-            v
-        })
-        .collect();
-    let cols = columns
-        .iter()
-        .map(|c| {
-            let j = header
-                .iter()
-                .position(|h| h == c)
-                .unwrap_or_else(|| panic!("no column {c}"));
-            rows.iter().map(|r| r[j]).collect()
-        })
-        .collect();
+    let csv = workspace_tests::histories::Csv::read(&r.dir.join("timeseries.csv"));
+    for row in &csv.rows {
+        assert!(
+            row.iter().all(|x| x.is_finite()),
+            "non-finite value: {row:?}"
+        );
+    }
+    let cols = columns.iter().map(|c| csv.column(c)).collect();
     (cols, r.summary)
 }
 

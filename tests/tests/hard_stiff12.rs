@@ -58,22 +58,9 @@ fn scene(preview: &PreviewSpec, duration: f64, solver: Solver, dir: &Path) -> Sc
 }
 
 fn v_tip(dir: &Path) -> Vec<f64> {
-    let text = std::fs::read_to_string(dir.join("timeseries.csv")).expect("csv");
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let j = header.iter().position(|h| *h == "v_tip").expect("v_tip");
-    lines
-        .map(|l| {
-            let x: f64 = l
-                .split(',')
-                .nth(j)
-                .expect("column")
-                .parse()
-                .expect("number");
-            assert!(x.is_finite());
-            x
-        })
-        .collect()
+    let v = workspace_tests::histories::Csv::read(&dir.join("timeseries.csv")).column("v_tip");
+    assert!(v.iter().all(|x| x.is_finite()));
+    v
 }
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {

@@ -170,19 +170,9 @@ fn a_spec_written_by_the_test_checks_emits_and_runs_to_the_cantilever_solution()
     let report = preview
         .run(&scene, &options)
         .unwrap_or_else(|e| panic!("{e}"));
-    let csv = std::fs::read_to_string(tmp.path().join("run/timeseries.csv")).expect("csv");
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
-    };
-    let (t, tip) = (col("t"), col("eta_tip"));
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|x| x.parse().expect("number")).collect())
-        .collect();
+    let csv = workspace_tests::histories::Csv::read(&tmp.path().join("run/timeseries.csv"));
+    let (t, tip) = (csv.index("t"), csv.index("eta_tip"));
+    let (header, rows) = (csv.header, csv.rows);
     assert_eq!(rows.len(), 501);
     let a = rows[0][tip];
     assert!(a.abs() > 1e-5, "the tip starts deflected: {a}");

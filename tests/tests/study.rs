@@ -64,19 +64,7 @@ fn options(knobs: &[Knob], target: Option<f64>, out: &Path) -> StudyOptions {
 
 /// (t, column) of a CSV with a header, read here rather than by the study.
 fn column(path: &Path, name: &str) -> Vec<(f64, f64)> {
-    let text = std::fs::read_to_string(path).expect("csv");
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let (ct, cv) = (
-        header.iter().position(|h| *h == "t").expect("t"),
-        header.iter().position(|h| *h == name).expect("column"),
-    );
-    lines
-        .map(|l| {
-            let f: Vec<f64> = l.split(',').map(|x| x.parse().expect("number")).collect();
-            (f[ct], f[cv])
-        })
-        .collect()
+    workspace_tests::histories::Csv::read(path).history(name)
 }
 
 #[test]

@@ -238,18 +238,11 @@ fn run(iz: f64, w0: &str) -> (Vec<f64>, Vec<f64>, f64) {
     s.output.plots = false;
     let r = driver::run_scene(&s, &RunOptions::default()).expect("runs");
     assert_eq!(r.summary.status, RunStatus::Completed);
-    let csv = std::fs::read_to_string(r.dir.join("timeseries.csv")).expect("csv");
+    let csv = workspace_tests::histories::Csv::read(&r.dir.join("timeseries.csv"));
     let _ = std::fs::remove_dir_all(&dir);
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
-    let (phi, v) = (col("phi_tip"), col("v_tip"));
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|x| x.parse().expect("number")).collect())
-        .collect();
     (
-        rows.iter().map(|r| r[phi]).collect(),
-        rows.iter().map(|r| r[v]).collect(),
+        csv.column("phi_tip"),
+        csv.column("v_tip"),
         r.summary.energy_balance_error,
     )
 }

@@ -47,6 +47,9 @@ pub struct CompiledModel {
     /// The effect that carries the internal damping E κ D^α: only when it is on does the
     /// driver build a fractional operator.
     pub fractional_effect: Option<&'static str>,
+    /// For a spec whose crate this build leaves out (a cargo feature of crate `models`):
+    /// how to compile it. Such an entry has no variants.
+    pub not_compiled: Option<&'static str>,
 }
 
 impl CompiledModel {

@@ -6,6 +6,12 @@
 //!
 //! An attribute rather than a derive: a derive cannot give the struct the fields the model
 //! needs (tables, coefficients), only impls beside it.
+//!
+//! `spec_models!("path/to/model.kane")` is what a spec's own crate holds (`model-gen
+//! crates` writes it): one `#[model]` type per `variant` the spec states, and `MODEL`, the
+//! spec's entry in the runtime's catalogue. A macro rather than a build script, so the
+//! spec crates share the engine compiled once for this macro instead of each linking it
+//! into a build script of its own.
 
 use proc_macro::TokenStream;
 use proc_macro2::Span;
@@ -68,6 +74,79 @@ pub fn model(attr: TokenStream, item: TokenStream) -> TokenStream {
     }
 }
 
+#[proc_macro]
+pub fn spec_models(input: TokenStream) -> TokenStream {
+    let spec = syn::parse_macro_input!(input as LitStr);
+    match expand_spec(&spec) {
+        Ok(ts) => ts.into(),
+        Err(e) => e.to_compile_error().into(),
+    }
+}
+
+/// The spec at `rel` (relative to the compiling crate): its path and text.
+fn read_spec(rel: &LitStr) -> syn::Result<(PathBuf, String)> {
+    let root = std::env::var("CARGO_MANIFEST_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_default();
+    let path = root.join(rel.value());
+    let source = std::fs::read_to_string(&path).map_err(|e| {
+        syn::Error::new(
+            rel.span(),
+            format!("cannot read spec {}: {e}", path.display()),
+        )
+    })?;
+    Ok((path, source))
+}
+
+/// Rendered spec diagnostics as one compile error at the macro's spec argument. The
+/// compiler prints `error: ` before the message; the rendered diagnostics start with
+/// their own.
+fn spec_error(
+    at: &LitStr,
+    d: &[model_gen::syntax::diagnostic::Diagnostic],
+    source: &str,
+) -> syn::Error {
+    let r = model_gen::syntax::diagnostic::render_all(d, &at.value(), source);
+    syn::Error::new(
+        at.span(),
+        r.strip_prefix("error: ").map(str::to_string).unwrap_or(r),
+    )
+}
+
+fn expand_spec(rel: &LitStr) -> syn::Result<proc_macro2::TokenStream> {
+    use model_gen::codegen::registry::{runtime_decl, select_own, spec_crate_source};
+    let (path, source) = read_spec(rel)?;
+    let fail = |d: &[model_gen::syntax::diagnostic::Diagnostic]| spec_error(rel, d, &source);
+    let spec = model_gen::syntax::parser::parse(&source).map_err(|d| fail(&d))?;
+    let dv = model_gen::derive(&source).map_err(|d| fail(&d))?;
+    let mm = model_gen::codegen::discretize::discretize(&dv).map_err(|d| fail(&[d]))?;
+    let fields: Vec<&str> = mm.fields.iter().map(|f| dv.model.name(*f)).collect();
+    let mut decl = runtime_decl(&spec, &dv, &fields).map_err(|d| fail(&d))?;
+    // The build-time narrowing, as crate `models` applies it to the specs it compiles
+    // itself (and where it checks the entries that name other models).
+    if let Ok(setting) = std::env::var("FLEXARM_VARIANTS") {
+        select_own(&mut decl, &setting)
+            .map_err(|e| syn::Error::new(rel.span(), format!("FLEXARM_VARIANTS: {e}")))?;
+    }
+    let code = spec_crate_source(&rel.value(), &decl, "::model_runtime");
+    let items: proc_macro2::TokenStream = code.parse().map_err(|e| {
+        syn::Error::new(
+            rel.span(),
+            format!("internal error: generated registry does not parse: {e}"),
+        )
+    })?;
+    // `option_env!` makes rustc record the setting in the crate's dependencies, so cargo
+    // recompiles when it changes (a macro's own reads are not tracked); `include_str!`
+    // does the same for the spec.
+    let abs = path.canonicalize().unwrap_or(path);
+    let abs = abs.to_string_lossy();
+    Ok(quote! {
+        #items
+        const _: Option<&str> = option_env!("FLEXARM_VARIANTS");
+        const _: &str = include_str!(#abs);
+    })
+}
+
 fn expand(args: &Args, item: &ItemStruct) -> syn::Result<proc_macro2::TokenStream> {
     if !matches!(item.fields, syn::Fields::Unit) {
         return Err(syn::Error::new_spanned(
@@ -75,17 +154,8 @@ fn expand(args: &Args, item: &ItemStruct) -> syn::Result<proc_macro2::TokenStrea
             "#[model] goes on a unit struct: `pub struct Name;` (the engine supplies the fields)",
         ));
     }
-    let root = std::env::var("CARGO_MANIFEST_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_default();
     let rel = args.spec.value();
-    let path = root.join(&rel);
-    let source = std::fs::read_to_string(&path).map_err(|e| {
-        syn::Error::new(
-            args.spec.span(),
-            format!("cannot read spec {}: {e}", path.display()),
-        )
-    })?;
+    let (path, source) = read_spec(&args.spec)?;
     let mut variant = model_gen::Variant::default();
     for (f, n) in &args.modes {
         variant
@@ -94,14 +164,10 @@ fn expand(args: &Args, item: &ItemStruct) -> syn::Result<proc_macro2::TokenStrea
     }
     let shown = rel.clone();
     let fail = |msg: String| syn::Error::new(args.spec.span(), msg);
-    // The compiler prints `error: ` before the message; the rendered diagnostics start
-    // with their own.
-    let rendered = |d: &[model_gen::syntax::diagnostic::Diagnostic]| {
-        let r = model_gen::syntax::diagnostic::render_all(d, &shown, &source);
-        r.strip_prefix("error: ").map(str::to_string).unwrap_or(r)
-    };
-    let dv = model_gen::derive(&source).map_err(|d| fail(rendered(&d)))?;
-    let mm = model_gen::codegen::discretize::discretize(&dv).map_err(|d| fail(rendered(&[d])))?;
+    let located =
+        |d: &[model_gen::syntax::diagnostic::Diagnostic]| spec_error(&args.spec, d, &source);
+    let dv = model_gen::derive(&source).map_err(|d| located(&d))?;
+    let mm = model_gen::codegen::discretize::discretize(&dv).map_err(|d| located(&[d]))?;
     // A mode count for a name that is not a field with modes: point at the name.
     let fields: Vec<&str> = mm.fields.iter().map(|f| dv.model.name(*f)).collect();
     for (f, _) in &args.modes {
@@ -125,7 +191,7 @@ fn expand(args: &Args, item: &ItemStruct) -> syn::Result<proc_macro2::TokenStrea
         &item.ident.to_string(),
         Some(&abs.to_string_lossy()),
     )
-    .map_err(|d| fail(rendered(&[d])))?;
+    .map_err(|d| located(&[d]))?;
     let mut file: syn::File = syn::parse_str(&code).map_err(|e| {
         fail(format!(
             "internal error: generated code does not parse: {e}"

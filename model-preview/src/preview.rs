@@ -309,6 +309,7 @@ impl PreviewSpec {
                     .into_boxed_slice(),
             ),
             fractional_effect: self.decl.fractional.as_deref().map(leak),
+            not_compiled: None,
         }))
     }
 

@@ -36,6 +36,12 @@ pub enum RegistryError {
         requested: String,
         available: String,
     },
+    #[error("model `{name}` (specs/{spec}) is not compiled into this build: {how}")]
+    NotCompiled {
+        name: String,
+        spec: String,
+        how: String,
+    },
     #[error("model `{model}`: {source}")]
     Build {
         model: String,
@@ -46,17 +52,27 @@ pub enum RegistryError {
 
 pub fn find_model(name: &str) -> Result<&'static CompiledModel, RegistryError> {
     let all = models();
-    all.iter()
-        .find(|m| m.name == name)
-        .ok_or_else(|| RegistryError::UnknownModel {
+    let found = all.iter().find(|m| m.name == name);
+    if let Some(CompiledModel {
+        not_compiled: Some(how),
+        spec,
+        ..
+    }) = found
+    {
+        return Err(RegistryError::NotCompiled {
             name: name.to_string(),
-            available: if all.is_empty() {
-                "none (no model table installed: call registry::install(models::MODELS))"
-                    .to_string()
-            } else {
-                all.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
-            },
-        })
+            spec: spec.to_string(),
+            how: how.to_string(),
+        });
+    }
+    found.ok_or_else(|| RegistryError::UnknownModel {
+        name: name.to_string(),
+        available: if all.is_empty() {
+            "none (no model table installed: call registry::install(models::MODELS))".to_string()
+        } else {
+            all.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
+        },
+    })
 }
 
 fn variant_text(modes: BTreeMap<String, usize>) -> String {
@@ -104,7 +120,9 @@ pub fn info(model: &CompiledModel) -> ModelInfo {
             modes: v.modes_map(),
         })
         .collect();
-    describe(model.name, &desc, variants)
+    let mut info = describe(model.name, &desc, variants);
+    info.not_compiled = model.not_compiled.map(str::to_string);
+    info
 }
 
 /// A model's scene-layer view from its description and variants (also for a model that
@@ -128,6 +146,7 @@ pub fn describe(name: &str, desc: &m::ModelDescription, variants: Vec<Variant>) 
             .collect(),
         inputs: desc.inputs.iter().map(|s| s.to_string()).collect(),
         effects: desc.effects.iter().map(|e| e.name.to_string()).collect(),
+        not_compiled: None,
         effect_links: desc
             .effects
             .iter()
@@ -169,6 +188,10 @@ pub fn listing() -> String {
     let mut s = String::new();
     for model in models() {
         let _ = writeln!(s, "{} (specs/{})", model.name, model.spec);
+        if let Some(how) = model.not_compiled {
+            let _ = writeln!(s, "  not compiled into this build: {how}");
+            continue;
+        }
         let variants: Vec<String> = model
             .variants
             .iter()

@@ -1,7 +1,9 @@
-//! The models compiled from `specs/`. `build.rs` reads every `specs/*.kane`, checks what
-//! it states for the runtime (`variant`, `dissipative`, `fractional`) and writes one
-//! `#[model]` type per variant and the table `MODELS`; adding a spec adds a model with no
-//! Rust edit.
+//! The models compiled from `specs/`: the registry. `build.rs` reads every `specs/*.kane`
+//! and writes the table `MODELS`. A spec with a crate of its own (models/specs/NAME,
+//! written by `model-gen crates`) is compiled there, when the cargo feature NAME of this
+//! crate is on (`default` lists those a plain build compiles; `all` is every spec), and
+//! its types are re-exported here; its `MODELS` entry says how to compile it otherwise.
+//! A spec without a crate is compiled here, with no Rust edit and no command to run.
 //!
 //! Which variants compile: all that a spec declares, unless the build-time setting
 //! `FLEXARM_VARIANTS` narrows them (`FLEXARM_VARIANTS=flexible_arm=4 cargo build

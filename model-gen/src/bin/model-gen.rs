@@ -53,6 +53,17 @@ enum Command {
         #[arg(long, value_name = "TYPE", default_value = "Model")]
         name: String,
     },
+    /// Write the build layout: a crate per spec under models/specs/ and models/Cargo.toml
+    /// (run after adding, renaming or removing a spec; editing one needs no run).
+    Crates {
+        /// The project folder (holding specs/ and models/).
+        #[arg(long, value_name = "DIR", default_value = ".")]
+        root: PathBuf,
+        /// Specs a plain build leaves out (compiled with `--features models/NAME`); without
+        /// it, the current choice in models/Cargo.toml is kept.
+        #[arg(long, value_name = "NAME", value_delimiter = ',')]
+        on_demand: Option<Vec<String>>,
+    },
 }
 
 fn mode_count(part: &str) -> Result<(String, usize), String> {
@@ -62,6 +73,14 @@ fn mode_count(part: &str) -> Result<(String, usize), String> {
             Err(_) => Err(format!("`{}` is not a mode count", n.trim())),
         },
         None => Err("expected field=N".into()),
+    }
+}
+
+fn list_or_none(v: &[String]) -> String {
+    if v.is_empty() {
+        "none".to_string()
+    } else {
+        v.join(", ")
     }
 }
 
@@ -183,6 +202,22 @@ fn run(command: Command) -> Result<(), Failure> {
             let dv = derive(&spec, &source)?;
             let mm = discretize(&spec, &source, &dv)?;
             print!("{}", model_gen::codegen::discretize::text(&dv.model, &mm));
+        }
+        Command::Crates { root, on_demand } => {
+            let r = model_gen::codegen::spec_crates::write_layout(&root, on_demand.as_deref())
+                .map_err(|e| Failure(2, format!("error: {e}")))?;
+            for p in &r.written {
+                println!("wrote   {}", p.display());
+            }
+            for p in &r.removed {
+                println!("removed {}", p.display());
+            }
+            println!(
+                "{} file(s) unchanged; compiled by default: {}; on demand: {}",
+                r.unchanged,
+                list_or_none(&r.default),
+                list_or_none(&r.on_demand)
+            );
         }
         Command::Expand { spec, modes, name } => {
             let source = read(&spec)?;

@@ -12,5 +12,6 @@ pub mod pruned;
 mod pruned_code;
 pub mod registry;
 mod rust_text;
+pub mod spec_crates;
 pub mod tip;
 mod validity;

@@ -196,6 +196,25 @@ pub fn select(decls: &mut [RuntimeDecl], setting: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// Apply to one spec's declaration the entries of a `FLEXARM_VARIANTS` setting that name
+/// its model (each spec crate, and crate `models` for the specs it compiles itself, sees
+/// the whole setting; `models` checks the entries that name no model).
+pub fn select_own(decl: &mut RuntimeDecl, setting: &str) -> Result<(), String> {
+    let own: Vec<&str> = setting
+        .split(',')
+        .filter(|e| e.split('=').next().map(str::trim) == Some(decl.model.as_str()))
+        .collect();
+    select(std::slice::from_mut(decl), &own.join(","))
+}
+
+/// The name a spec's `model NAME` statement gives, without deriving the spec.
+pub fn model_name(spec: &Spec) -> Option<String> {
+    spec.items.iter().find_map(|i| match &i.kind {
+        ItemKind::Model(id) => Some(id.name.clone()),
+        _ => None,
+    })
+}
+
 /// `flexible_arm` -> `FlexibleArm`.
 pub fn type_stem(model: &str) -> String {
     model
@@ -228,57 +247,137 @@ pub fn variant_type(model: &str, v: &[(String, usize)]) -> String {
     format!("{}{}", type_stem(model), variant_suffix(v))
 }
 
-/// The registry's source: for every spec (its path as the `#[model]` attribute takes it,
-/// relative to the compiling crate, and its declaration) one module per variant holding
-/// the generated type, and `MODELS`, the table the runtime reads. `rt` is the path of the
-/// crate that defines `Model` and the catalogue types. Deterministic: the same inputs give
-/// the same text.
-pub fn registry_source(specs: &[(String, RuntimeDecl)], rt: &str) -> String {
+/// The items one spec contributes: a module per variant holding its `#[model]` type
+/// (`path` is the spec as the attribute takes it, relative to the compiling crate), and
+/// the catalogue entry, an expression of type `CompiledModel`. `rt` is the path of the
+/// crate that defines `Model` and the catalogue types.
+fn spec_items(path: &str, d: &RuntimeDecl, rt: &str) -> (String, String) {
+    let mut modules = String::new();
+    let mut variants = String::new();
+    for v in &d.variants {
+        let ty = variant_type(&d.model, v);
+        let module = format!("{}_{}", d.model, ty.to_ascii_lowercase());
+        let modes: Vec<String> = v.iter().map(|(f, n)| format!("{f} = {n}")).collect();
+        let modes_attr = if modes.is_empty() {
+            String::new()
+        } else {
+            format!(", modes({})", modes.join(", "))
+        };
+        // A module per variant: rustc's codegen units follow modules, so an
+        // incremental rebuild redoes only the variants whose code changed.
+        let _ = writeln!(
+            modules,
+            "mod {module} {{\n    #[::model_derive::model(spec = {path:?}{modes_attr})]\n    pub struct {ty};\n}}\npub use {module}::{{{ty}, {ty}Params}};\n"
+        );
+        let pairs: Vec<String> = v.iter().map(|(f, n)| format!("({f:?}, {n})")).collect();
+        let _ = write!(
+            variants,
+            "{rt}::catalog::CompiledVariant {{ type_name: {ty:?}, modes: &[{}], description: {ty}::description, build: |p, b| Ok(Box::new({ty}::new(p, b)?) as Box<dyn {rt}::model::Model>) }},\n            ",
+            pairs.join(", ")
+        );
+    }
+    let spec_file = path.rsplit('/').next().unwrap_or(path);
+    let entry = catalogue_entry(
+        &d.model,
+        spec_file,
+        variants.trim_end(),
+        &d.dissipative,
+        d.fractional.as_deref(),
+        None,
+        rt,
+    );
+    (modules, entry)
+}
+
+fn catalogue_entry(
+    model: &str,
+    spec_file: &str,
+    variants: &str,
+    dissipative: &[String],
+    fractional: Option<&str>,
+    not_compiled: Option<&str>,
+    rt: &str,
+) -> String {
+    let dissipative: Vec<String> = dissipative.iter().map(|e| format!("{e:?}")).collect();
+    let fractional = match fractional {
+        Some(e) => format!("Some({e:?})"),
+        None => "None".to_string(),
+    };
+    let not_compiled = match not_compiled {
+        Some(h) => format!("Some({h:?})"),
+        None => "None".to_string(),
+    };
+    format!(
+        "{rt}::catalog::CompiledModel {{\n        name: {model:?},\n        spec: {spec_file:?},\n        variants: &[\n            {variants}],\n        dissipative_effects: &[{}],\n        fractional_effect: {fractional},\n        not_compiled: {not_compiled},\n    }}",
+        dissipative.join(", ")
+    )
+}
+
+/// Where a spec's models come from in the registry crate's build.
+pub enum RegistryEntry {
+    /// Compiled in the registry crate itself: (the spec's path for `#[model]`, its
+    /// declaration).
+    Inline(String, RuntimeDecl),
+    /// Compiled in the spec's own crate (`model-gen crates`), here its library name: the
+    /// registry takes its `MODEL` and re-exports its types.
+    Crate(String),
+    /// The spec has its own crate, left out of this build: the model's name, its spec file
+    /// and how to compile it.
+    NotCompiled {
+        model: String,
+        spec_file: String,
+        hint: String,
+    },
+}
+
+/// The registry's source: the inline specs' modules, the re-exports of the spec crates
+/// built in, and `MODELS`, the table the runtime reads, in the order given.
+/// Deterministic: the same inputs give the same text.
+pub fn registry_source(entries: &[RegistryEntry], rt: &str) -> String {
     let mut s = String::new();
     let mut table = String::new();
-    for (path, d) in specs {
-        let mut variants = String::new();
-        for v in &d.variants {
-            let ty = variant_type(&d.model, v);
-            let module = format!("{}_{}", d.model, ty.to_ascii_lowercase());
-            let modes: Vec<String> = v.iter().map(|(f, n)| format!("{f} = {n}")).collect();
-            let modes_attr = if modes.is_empty() {
-                String::new()
-            } else {
-                format!(", modes({})", modes.join(", "))
-            };
-            // A module per variant: rustc's codegen units follow modules, so an
-            // incremental rebuild redoes only the variants whose code changed.
-            let _ = writeln!(
-                s,
-                "mod {module} {{\n    #[::model_derive::model(spec = {path:?}{modes_attr})]\n    pub struct {ty};\n}}\npub use {module}::{{{ty}, {ty}Params}};\n"
-            );
-            let pairs: Vec<String> = v.iter().map(|(f, n)| format!("({f:?}, {n})")).collect();
-            let _ = write!(
-                variants,
-                "{rt}::catalog::CompiledVariant {{ type_name: {ty:?}, modes: &[{}], description: {ty}::description, build: |p, b| Ok(Box::new({ty}::new(p, b)?) as Box<dyn {rt}::model::Model>) }},\n            ",
-                pairs.join(", ")
-            );
-        }
-        let dissipative: Vec<String> = d.dissipative.iter().map(|e| format!("{e:?}")).collect();
-        let fractional = match &d.fractional {
-            Some(e) => format!("Some({e:?})"),
-            None => "None".to_string(),
+    for e in entries {
+        let entry = match e {
+            RegistryEntry::Inline(path, d) => {
+                let (modules, entry) = spec_items(path, d, rt);
+                s.push_str(&modules);
+                entry
+            }
+            RegistryEntry::Crate(lib) => {
+                let _ = writeln!(s, "pub use ::{lib}::types::*;\n");
+                format!("::{lib}::MODEL")
+            }
+            RegistryEntry::NotCompiled {
+                model,
+                spec_file,
+                hint,
+            } => catalogue_entry(model, spec_file, "", &[], None, Some(hint), rt),
         };
-        let spec_file = path.rsplit('/').next().unwrap_or(path);
-        let _ = write!(
-            table,
-            "    {rt}::catalog::CompiledModel {{\n        name: {:?},\n        spec: {spec_file:?},\n        variants: &[\n            {}],\n        dissipative_effects: &[{}],\n        fractional_effect: {fractional},\n    }},\n",
-            d.model,
-            variants.trim_end(),
-            dissipative.join(", ")
-        );
+        let _ = writeln!(table, "    {entry},");
     }
     let _ = writeln!(
         s,
-        "/// Every model compiled from the specs folder, in file-name order.\npub const MODELS: &[{rt}::catalog::CompiledModel] = &[\n{table}];"
+        "/// Every model declared in the specs folder, in file-name order (those left out of\n/// this build say how to compile them).\npub const MODELS: &[{rt}::catalog::CompiledModel] = &[\n{table}];"
     );
     s
+}
+
+/// The source of a spec's own crate: its variants' types and `MODEL`, its catalogue
+/// entry. Deterministic.
+pub fn spec_crate_source(path: &str, d: &RuntimeDecl, rt: &str) -> String {
+    let (modules, entry) = spec_items(path, d, rt);
+    let types: Vec<String> = d
+        .variants
+        .iter()
+        .map(|v| {
+            let ty = variant_type(&d.model, v);
+            format!("{ty}, {ty}Params")
+        })
+        .collect();
+    format!(
+        "{modules}/// The catalogue entry of this spec's compiled variants.\npub const MODEL: {rt}::catalog::CompiledModel = {entry};\n\n/// The model types, for the registry to re-export (`MODEL` stays here: every spec crate has one).\npub mod types {{\n    pub use super::{{{}}};\n}}\n",
+        types.join(", ")
+    )
 }
 
 #[cfg(test)]
@@ -337,7 +436,7 @@ mod tests {
 
     #[test]
     fn the_registry_source_is_deterministic_and_names_every_variant() {
-        let specs = vec![(
+        let specs = vec![RegistryEntry::Inline(
             "../specs/arm.kane".to_string(),
             decl("arm", &[&[("v", 2)], &[("v", 4)]]),
         )];
@@ -348,5 +447,43 @@ mod tests {
             "{a}"
         );
         assert!(a.contains("spec: \"arm.kane\""), "{a}");
+    }
+
+    /// A spec crate's source holds its variants, `MODEL` and the `types` the registry
+    /// re-exports; the registry takes `MODEL` from a crate built in and, for one left out,
+    /// an entry without variants that says how to build it.
+    #[test]
+    fn spec_crates_and_specs_left_out_get_their_entries() {
+        let arm = decl("arm", &[&[("v", 2)], &[("v", 4)]]);
+        let c = spec_crate_source("../../../specs/arm.kane", &arm, "::rt");
+        assert!(
+            c.contains("pub const MODEL: ::rt::catalog::CompiledModel"),
+            "{c}"
+        );
+        assert!(
+            c.contains("pub use super::{Arm2, Arm2Params, Arm4, Arm4Params};"),
+            "{c}"
+        );
+        assert!(c.contains("not_compiled: None"), "{c}");
+        let r = registry_source(
+            &[
+                RegistryEntry::Crate("models_arm".into()),
+                RegistryEntry::NotCompiled {
+                    model: "torsion".into(),
+                    spec_file: "torsion.kane".into(),
+                    hint: "build with X".into(),
+                },
+            ],
+            "::rt",
+        );
+        assert!(r.contains("pub use ::models_arm::types::*;"), "{r}");
+        assert!(r.contains("    ::models_arm::MODEL,"), "{r}");
+        assert!(
+            r.contains("name: \"torsion\"") && r.contains("not_compiled: Some(\"build with X\")"),
+            "{r}"
+        );
+        let mut a = arm.clone();
+        select_own(&mut a, "other=4, arm=4, bad").expect("the entries naming arm are valid");
+        assert_eq!(a.variants, vec![vec![("v".to_string(), 4)]]);
     }
 }

@@ -28,6 +28,10 @@ pub struct ModelInfo {
     /// when off, and those it needs when on (by effect name; effects with neither may be
     /// left out).
     pub effect_links: Vec<EffectLinks>,
+    /// Set for a model declared in specs/ whose crate this build leaves out: how to
+    /// compile it. Such a model has nothing else to validate a scene against.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub not_compiled: Option<String>,
 }
 
 /// The coordinates an effect carries (removed when it is off) and needs (every one of its

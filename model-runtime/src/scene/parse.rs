@@ -584,8 +584,22 @@ fn resolve(cx: &mut Cx, root: &Section, file: &str, models: &[ModelInfo]) -> Opt
         Some(v) => {
             let name = cx.string("model", v)?;
             let found = models.iter().find(|m| m.name == name);
-            if found.is_none() {
-                cx.unknown(v.span(), "model", name, &model_names);
+            match found {
+                None => cx.unknown(v.span(), "model", name, &model_names),
+                Some(ModelInfo {
+                    not_compiled: Some(how),
+                    ..
+                }) => {
+                    cx.invalid(
+                        v.span(),
+                        format!(
+                            "model `{name}` is declared in specs/ but not compiled into this build"
+                        ),
+                        how.clone(),
+                    );
+                    return None;
+                }
+                Some(_) => {}
             }
             found
         }

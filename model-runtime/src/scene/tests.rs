@@ -50,6 +50,7 @@ fn arm() -> ModelInfo {
             .map(|s| s.to_string())
             .collect(),
         effect_links: vec![],
+        not_compiled: None,
     }
 }
 
@@ -440,6 +441,37 @@ fn unknown_kinds_effects_inputs_and_coordinates_suggest() {
     );
     let e = error_on(&with_line(1, "model = \"flexible_armm\""), 1, "\"");
     assert_words(&e, &["unknown model", "did you mean `flexible_arm`"]);
+}
+
+/// A model that specs/ declares but this build leaves out (its crate's feature off) is
+/// an error at the scene's `model` value that says how to compile it.
+#[test]
+fn a_model_left_out_of_the_build_says_how_to_compile_it() {
+    let left_out = ModelInfo {
+        name: "torsion_arm".into(),
+        variants: vec![],
+        parameters: vec![],
+        coordinates: vec![],
+        inputs: vec![],
+        effects: vec![],
+        effect_links: vec![],
+        not_compiled: Some("build with `--features models/torsion_arm`".into()),
+    };
+    let src = GOOD.replacen("\"flexible_arm\"", "\"torsion_arm\"", 1);
+    let e = match parse_scene(&src, "scenes/spin.toml", &[arm(), left_out]) {
+        Ok(s) => panic!("parsed {s:?}"),
+        Err(e) => e.0,
+    };
+    assert_eq!(e.len(), 1, "{e:#?}");
+    let at = e[0].location().expect("located");
+    assert_eq!((at.line, at.col), (1, 9));
+    assert_words(
+        &e[0],
+        &[
+            "`torsion_arm` is declared in specs/ but not compiled",
+            "--features models/torsion_arm",
+        ],
+    );
 }
 
 #[test]

@@ -591,6 +591,12 @@ fn settings(
         match knob {
             Knob::Model => {
                 for m in compiled.iter().filter(|m| m.name != base.model) {
+                    if let Some(how) = m.not_compiled {
+                        notes.push(format!(
+                            "model `{}` is not compiled into this build, so not studied: {how}",
+                            m.name
+                        ));
+                    }
                     for v in m.variants {
                         let modes = v.modes_map();
                         let mut s = mk(

@@ -6,6 +6,7 @@
 //! also building each file alone; the test below fails if a file is not listed here.
 //! Run one file's tests with `cargo test --release -p workspace-tests --test all FILE::`.
 
+mod build_layout;
 mod foreshortening;
 mod foreshortening_spinup;
 mod frequencies;

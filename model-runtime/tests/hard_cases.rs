@@ -479,6 +479,167 @@ fn zero_payload_runs_and_two_methods_agree() {
     }
 }
 
+/// Runs of `file` (edited by `edit`), one per solver, into `dir`: for each named column,
+/// its three histories (every CSV value checked finite by `read_csv`).
+fn refined(
+    file: &str,
+    dir: &Path,
+    edit: impl Fn(String) -> String + Copy,
+    solvers: [Solver; 3],
+    columns: &[&str],
+) -> Vec<[Vec<f64>; 3]> {
+    let csvs: Vec<_> = solvers
+        .into_iter()
+        .enumerate()
+        .map(|(k, solver)| {
+            let mut s = scene(file, dir, edit);
+            set_solver(&mut s, solver);
+            s.output.dir = dir.join(format!("refined_{k}"));
+            read_csv(&completed(&s).dir)
+        })
+        .collect();
+    columns
+        .iter()
+        .map(|c| [0, 1, 2].map(|k| column(&csvs[k], c)))
+        .collect()
+}
+
+/// Observed orders of `columns`, printed with their differences.
+fn orders_of(
+    what: &str,
+    file: &str,
+    dir: &Path,
+    edit: impl Fn(String) -> String + Copy,
+    solvers: [Solver; 3],
+    columns: &[&str],
+) -> Vec<f64> {
+    refined(file, dir, edit, solvers, columns)
+        .iter()
+        .zip(columns)
+        .map(|(runs, c)| {
+            let (p, d1, d2) = observed_order(runs);
+            println!("{what} {c}: differences {d1:.3e}, {d2:.3e}; observed order {p:.3}");
+            p
+        })
+        .collect()
+}
+
+fn rk4_halvings(h: f64) -> [Solver; 3] {
+    [h, h / 2.0, h / 4.0].map(|dt| Solver::Rk4 { dt })
+}
+
+fn alpha_halvings(h: f64, rho_inf: f64) -> [Solver; 3] {
+    [h, h / 2.0, h / 4.0].map(|dt| Solver::GeneralizedAlpha { dt, rho_inf })
+}
+
+/// `stiff_modes` at its compiled 8 modes: generalized-α (ρ∞ = 0.8) at 5, 2.5 and 1.25 ms,
+/// every step above the top period (0.99 ms, h·ω_max = 32, 16, 8), converges at its
+/// order 2 in the whole v_tip and w_tip histories. Both fields start in their first
+/// eigenfunction; w also carries the top mode's kick, which no step here resolves and
+/// generalized-α damps by design, but its share of the tip is far below the first mode's
+/// error, so w_tip shows order 2 as well (1.997 for both, measured).
+#[test]
+fn stiff_modes_at_8_modes_converge_at_second_order_with_generalized_alpha() {
+    model_runtime::registry::install(models::MODELS);
+    let tmp = tempfile::tempdir().unwrap();
+    let short = |t: String| t.replace("duration = 2.0", "duration = 0.5");
+    let p = orders_of(
+        "stiff_modes (8 modes), generalized-α 5, 2.5, 1.25 ms",
+        "hard/stiff_modes.toml",
+        tmp.path(),
+        short,
+        alpha_halvings(0.005, 0.8),
+        &["v_tip", "w_tip"],
+    );
+    for p in p {
+        assert!((p - 2.0).abs() < 0.1, "observed order {p}");
+    }
+}
+
+/// No payload (mC = 0, zero rotary inertias): RK4 converges at its order 4 in the θ,
+/// v_tip and w_tip histories, so the mass matrix without the payload's rows is solved
+/// as smoothly as with them. The steps divide the torque's switch times, which the
+/// integrators stop at anyway. 0.5 ms is h·|λ|max ≈ 0.9: at 1 ms (1.8, still stable) the
+/// top mode's RK4 error is not yet h⁴ and w_tip showed 4.93.
+#[test]
+fn zero_payload_converges_at_fourth_order() {
+    model_runtime::registry::install(models::MODELS);
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scene("hard/payload_zero.toml", tmp.path(), |t| t);
+    let lam = lambda_max(&s);
+    println!(
+        "payload_zero: |λ|max = {lam:.4e} 1/s, h|λ| at 0.5 ms: {:.2}",
+        lam * 5e-4
+    );
+    assert!(lam * 5e-4 < 1.0, "well inside RK4's stability region");
+    for p in orders_of(
+        "payload_zero, rk4 0.5, 0.25, 0.125 ms",
+        "hard/payload_zero.toml",
+        tmp.path(),
+        |t| t,
+        rk4_halvings(5e-4),
+        &["theta", "v_tip", "w_tip"],
+    ) {
+        assert!((p - 4.0).abs() < 0.3, "observed order {p}");
+    }
+}
+
+/// The long run's integrator, generalized-α at ρ∞ = 1 (the trapezoidal rule), converges
+/// at order 2 on a shortened horizon (10 first-mode periods): its error is a phase
+/// error, ω³h²t/12 per mode, with no amplitude error, so the ratio of successive
+/// differences is 4 to within the next term. From 5 ms the observed order was 1.930,
+/// from 2.5 ms 1.984: the h⁴ term fading as it should.
+#[test]
+fn long_run_trapezoidal_rule_converges_at_second_order() {
+    model_runtime::registry::install(models::MODELS);
+    let tmp = tempfile::tempdir().unwrap();
+    let short = |t: String| t.replace("duration = 191.5", "duration = 1.915");
+    for p in orders_of(
+        "long_run (10 periods), generalized-α ρ∞ = 1 at 2.5, 1.25, 0.625 ms",
+        "hard/long_run.toml",
+        tmp.path(),
+        short,
+        alpha_halvings(0.0025, 1.0),
+        &["v_tip", "w_tip"],
+    ) {
+        assert!((p - 2.0).abs() < 0.1, "observed order {p}");
+    }
+}
+
+/// Both unit scenes converge at RK4's order 4, and at the same observed order: the
+/// mm–g–ms steps are the SI steps × 1e3, so the two runs take the same steps in scaled
+/// time, and the orders, ratios of differences, do not depend on the units. They agree
+/// to the histories' own agreement (≤ 2.6e-14 of their size, the test above) over the
+/// smallest difference: θ's d(h/2, h/4) = 2.8e-11 gives a gap of 2.0e-4 (measured), the
+/// tips' larger differences 2e-7 and 4e-9; 1e-3 is asserted.
+#[test]
+fn unit_scenes_converge_at_the_same_fourth_order() {
+    model_runtime::registry::install(models::MODELS);
+    let tmp = tempfile::tempdir().unwrap();
+    let columns = ["theta", "v_tip", "w_tip"];
+    let si = orders_of(
+        "units_si, rk4 0.5, 0.25, 0.125 ms",
+        "hard/units_si.toml",
+        &tmp.path().join("si"),
+        |t| t,
+        rk4_halvings(5e-4),
+        &columns,
+    );
+    let mm = orders_of(
+        "units_mm_g_ms, rk4 0.5, 0.25, 0.125 (ms)",
+        "hard/units_mm_g_ms.toml",
+        &tmp.path().join("mm"),
+        |t| t,
+        rk4_halvings(0.5),
+        &columns,
+    );
+    for (a, b) in si.iter().zip(&mm) {
+        println!("observed order SI − mm–g–ms: {:.2e}", a - b);
+        assert!((a - 4.0).abs() < 0.3, "SI: observed order {a}");
+        assert!((a - b).abs() < 1e-3, "SI {a} against mm–g–ms {b}");
+    }
+}
+
 /// Units: the mm–g–ms arm equals the SI arm to 1e-10 relative over the whole history.
 /// The scale factors are derived here by hand from each quantity's dimension
 /// (mass^a length^b time^c → 1e3^(a+b+c) for g, mm, ms).

@@ -11,6 +11,7 @@ mod foreshortening_spinup;
 mod frequencies;
 mod generated_vs_interpreted;
 mod hard_gaps;
+mod hard_modes;
 mod hard_pruned;
 mod hard_stiff12;
 mod issue15_inputs;

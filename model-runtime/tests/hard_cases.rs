@@ -640,6 +640,32 @@ fn unit_scenes_converge_at_the_same_fourth_order() {
     }
 }
 
+/// Outside the ordering (|v|/L = 0.31) the pruned model is still an ODE that RK4 solves
+/// at its order 4: θ, v_tip and w_tip at 0.5, 0.25, 0.125 ms (h·|λ|max ≈ 0.7; the steps
+/// divide the torque's switch times).
+#[test]
+fn large_torque_converges_at_fourth_order() {
+    model_runtime::registry::install(models::MODELS);
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scene("hard/large_torque.toml", tmp.path(), |t| t);
+    let lam = lambda_max(&s);
+    println!(
+        "large_torque: |λ|max = {lam:.4e} 1/s, h|λ| at 0.5 ms: {:.2}",
+        lam * 5e-4
+    );
+    assert!(lam * 5e-4 < 1.0, "well inside RK4's stability region");
+    for p in orders_of(
+        "large_torque, rk4 0.5, 0.25, 0.125 ms",
+        "hard/large_torque.toml",
+        tmp.path(),
+        |t| t,
+        rk4_halvings(5e-4),
+        &["theta", "v_tip", "w_tip"],
+    ) {
+        assert!((p - 4.0).abs() < 0.3, "observed order {p}");
+    }
+}
+
 /// Units: the mm–g–ms arm equals the SI arm to 1e-10 relative over the whole history.
 /// The scale factors are derived here by hand from each quantity's dimension
 /// (mass^a length^b time^c → 1e3^(a+b+c) for g, mm, ms).

@@ -239,6 +239,9 @@ fn assert_rates(file: &str, columns: &[Column]) {
     }
 }
 
+/// A scene, its shortening, and the columns compared.
+type Case = (&'static str, fn(String) -> String, &'static [&'static str]);
+
 /// CI's set: no payload (the bare cantilever's basis; gravity and the hub's torque), the
 /// heavy payload (the payload-aware basis at mC/(ρL) = 10), and the fast spin-up (the
 /// stiffening, Ωs = 20 rad/s), each shortened.
@@ -246,7 +249,7 @@ fn assert_rates(file: &str, columns: &[Column]) {
 fn hard_cases_converge_in_the_mode_count_at_the_series_rate() {
     install();
     let tmp = tempfile::tempdir().expect("tempdir");
-    let cases: [(&str, fn(String) -> String, &[&str]); 3] = [
+    let cases: [Case; 3] = [
         (
             "payload_zero.toml",
             |t| t.replace("duration = 1.5", "duration = 0.75"),

@@ -71,7 +71,12 @@ fn the_registry_with_every_feature_compiles_every_spec() {
     let files: Vec<String> = stems().iter().map(|s| format!("{s}.kane")).collect();
     assert_eq!(specs, files);
     for m in models::MODELS {
-        assert!(m.not_compiled.is_none(), "{} left out: {:?}", m.name, m.not_compiled);
+        assert!(
+            m.not_compiled.is_none(),
+            "{} left out: {:?}",
+            m.name,
+            m.not_compiled
+        );
         assert!(!m.variants.is_empty(), "{} has no variant", m.name);
     }
 }

@@ -563,18 +563,25 @@ fn stiff_modes_at_8_modes_converge_at_second_order_with_generalized_alpha() {
 /// top mode's RK4 error is not yet h⁴ and w_tip showed 4.93.
 #[test]
 fn zero_payload_converges_at_fourth_order() {
+    rk4_converges_at_fourth_order("payload_zero");
+}
+
+/// RK4 at 0.5, 0.25 and 0.125 ms on `scenes/hard/NAME.toml`, checked to be well inside its
+/// stability region (h·|λ|max < 1): the observed order of θ, v_tip and w_tip is 4 ± 0.3.
+fn rk4_converges_at_fourth_order(name: &str) {
     model_runtime::registry::install(models::MODELS);
     let tmp = tempfile::tempdir().unwrap();
-    let s = scene("hard/payload_zero.toml", tmp.path(), |t| t);
+    let file = format!("hard/{name}.toml");
+    let s = scene(&file, tmp.path(), |t| t);
     let lam = lambda_max(&s);
     println!(
-        "payload_zero: |λ|max = {lam:.4e} 1/s, h|λ| at 0.5 ms: {:.2}",
+        "{name}: |λ|max = {lam:.4e} 1/s, h|λ| at 0.5 ms: {:.2}",
         lam * 5e-4
     );
     assert!(lam * 5e-4 < 1.0, "well inside RK4's stability region");
     for p in orders_of(
-        "payload_zero, rk4 0.5, 0.25, 0.125 ms",
-        "hard/payload_zero.toml",
+        &format!("{name}, rk4 0.5, 0.25, 0.125 ms"),
+        &file,
         tmp.path(),
         |t| t,
         rk4_halvings(5e-4),
@@ -645,25 +652,7 @@ fn unit_scenes_converge_at_the_same_fourth_order() {
 /// divide the torque's switch times).
 #[test]
 fn large_torque_converges_at_fourth_order() {
-    model_runtime::registry::install(models::MODELS);
-    let tmp = tempfile::tempdir().unwrap();
-    let s = scene("hard/large_torque.toml", tmp.path(), |t| t);
-    let lam = lambda_max(&s);
-    println!(
-        "large_torque: |λ|max = {lam:.4e} 1/s, h|λ| at 0.5 ms: {:.2}",
-        lam * 5e-4
-    );
-    assert!(lam * 5e-4 < 1.0, "well inside RK4's stability region");
-    for p in orders_of(
-        "large_torque, rk4 0.5, 0.25, 0.125 ms",
-        "hard/large_torque.toml",
-        tmp.path(),
-        |t| t,
-        rk4_halvings(5e-4),
-        &["theta", "v_tip", "w_tip"],
-    ) {
-        assert!((p - 4.0).abs() < 0.3, "observed order {p}");
-    }
+    rk4_converges_at_fourth_order("large_torque");
 }
 
 /// Units: the mm–g–ms arm equals the SI arm to 1e-10 relative over the whole history.

@@ -71,6 +71,26 @@ pub fn max_diff(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Largest |a − b| over two columns sampled at the same times.
+pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len(), "sample counts");
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The mode counts of a compiled model's variants (its fields' count where they agree,
+/// read off `field`), from the installed registry.
+pub fn compiled_counts(model: &str, field: &str) -> Vec<usize> {
+    model_runtime::registry::find_model(model)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .variants
+        .iter()
+        .filter_map(|v| v.modes_map().get(field).copied())
+        .collect()
+}
+
 /// Largest |value|.
 pub fn peak(h: &[(f64, f64)]) -> f64 {
     h.iter().map(|s| s.1.abs()).fold(0.0, f64::max)

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use model_runtime::driver::{self, RunOptions, RunStatus};
 use model_runtime::model::Basis;
 use model_runtime::scene::{Scene, Solver};
+use workspace_tests::histories::max_abs_diff;
 
 fn hard(file: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -43,14 +44,6 @@ fn run(mut s: Scene, dir: &Path, columns: &[&str]) -> (Vec<Vec<f64>>, driver::Su
     (cols, r.summary)
 }
 
-fn max_diff(a: &[f64], b: &[f64]) -> f64 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
-}
-
 /// Observed orders per column from runs at the three solvers.
 fn orders(file: &str, solvers: [Solver; 3], columns: &[&str], tmp: &Path) -> Vec<f64> {
     let runs: Vec<Vec<Vec<f64>>> = solvers
@@ -66,8 +59,8 @@ fn orders(file: &str, solvers: [Solver; 3], columns: &[&str], tmp: &Path) -> Vec
         .iter()
         .enumerate()
         .map(|(c, name)| {
-            let d1 = max_diff(&runs[0][c], &runs[1][c]);
-            let d2 = max_diff(&runs[1][c], &runs[2][c]);
+            let d1 = max_abs_diff(&runs[0][c], &runs[1][c]);
+            let d2 = max_abs_diff(&runs[1][c], &runs[2][c]);
             let p = (d1 / d2).log2();
             println!("{file} {name}: differences {d1:.3e}, {d2:.3e}; observed order {p:.3}");
             p
@@ -243,11 +236,8 @@ fn input_table_with_many_breakpoints_keeps_fourth_order() {
 fn mode_count_refinement_of_the_discontinuous_inputs() {
     let tmp = tempfile::tempdir().expect("tempdir");
     model_runtime::registry::install(models::MODELS);
-    let counts: Vec<usize> = model_runtime::registry::find_model("flexible_arm")
-        .expect("model")
-        .variants
-        .iter()
-        .map(|v| v.modes_map()["v"])
+    let counts: Vec<usize> = workspace_tests::histories::compiled_counts("flexible_arm", "v")
+        .into_iter()
         .filter(|&n| n >= 2)
         .collect();
     assert!(counts.len() >= 3, "compiled: {counts:?}");
@@ -270,7 +260,10 @@ fn mode_count_refinement_of_the_discontinuous_inputs() {
                 run(s, &tmp.path().join(format!("{file}-{n}")), &["v_tip"]).0[0].clone()
             })
             .collect();
-        let diffs: Vec<f64> = runs.windows(2).map(|w| max_diff(&w[0], &w[1])).collect();
+        let diffs: Vec<f64> = runs
+            .windows(2)
+            .map(|w| max_abs_diff(&w[0], &w[1]))
+            .collect();
         println!("{file}: v_tip change between mode counts {counts:?}: {diffs:?}");
         for w in diffs.windows(2) {
             assert!(w[1] < w[0], "{file}: {diffs:?}");
@@ -309,8 +302,8 @@ fn prescribed_acceleration_jump_is_fourth_order_on_the_corner_and_first_across_i
         .enumerate()
         .map(|(k, &dt)| across(dt, k))
         .collect();
-    let d1 = max_diff(&runs[0], &runs[1]);
-    let d2 = max_diff(&runs[1], &runs[2]);
+    let d1 = max_abs_diff(&runs[0], &runs[1]);
+    let d2 = max_abs_diff(&runs[1], &runs[2]);
     let p = (d1 / d2).log2();
     println!("rate_ramp_corner across the jump v_tip: differences {d1:.3e}, {d2:.3e}; observed order {p:.3}");
     assert!(
@@ -327,8 +320,8 @@ fn prescribed_acceleration_jump_is_fourth_order_on_the_corner_and_first_across_i
         s.solver = Solver::Rk4 { dt };
         stopped.push(run(s, &tmp.path().join(format!("stop-{k}")), &["v_tip"]).0[0].clone());
     }
-    let d1 = max_diff(&stopped[0], &stopped[1]);
-    let d2 = max_diff(&stopped[1], &stopped[2]);
+    let d1 = max_abs_diff(&stopped[0], &stopped[1]);
+    let d2 = max_abs_diff(&stopped[1], &stopped[2]);
     let p = (d1 / d2).log2();
     println!("rate_ramp_corner stopping at the jump v_tip: differences {d1:.3e}, {d2:.3e}; observed order {p:.3}");
     assert!(p > 3.0, "splitting the step at the jump: order {p}");

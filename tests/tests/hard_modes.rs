@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 
 use model_runtime::driver::{self, RunOptions, RunStatus};
 use model_runtime::scene::Solver;
+use workspace_tests::histories::max_abs_diff;
 
 /// The counts compared.
 const COUNTS: [usize; 3] = [4, 6, 8];
@@ -24,12 +25,7 @@ const MIN_RATE: f64 = 3.5;
 /// The compiled arm's registry, checked to hold every count compared.
 fn install() {
     model_runtime::registry::install(models::MODELS);
-    let compiled: Vec<usize> = model_runtime::registry::find_model("flexible_arm")
-        .expect("the arm is compiled")
-        .variants
-        .iter()
-        .map(|v| v.modes_map()["v"])
-        .collect();
+    let compiled = workspace_tests::histories::compiled_counts("flexible_arm", "v");
     for n in COUNTS {
         assert!(
             compiled.contains(&n),
@@ -138,14 +134,6 @@ fn series_rate(d1: f64, d2: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-fn max_diff(a: &[f64], b: &[f64]) -> f64 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
-}
-
 /// `file` edited by `edit` at each count with `solver`, and at 8 modes with `finer` for
 /// the time floor.
 fn refine(
@@ -181,9 +169,9 @@ fn refine(
         .iter()
         .enumerate()
         .map(|(c, name)| {
-            let d1 = max_diff(&runs[0][c], &runs[1][c]);
-            let d2 = max_diff(&runs[1][c], &runs[2][c]);
-            let floor = max_diff(&runs[2][c], &fine[c]);
+            let d1 = max_abs_diff(&runs[0][c], &runs[1][c]);
+            let d2 = max_abs_diff(&runs[1][c], &runs[2][c]);
+            let floor = max_abs_diff(&runs[2][c], &fine[c]);
             let scale = runs[2][c].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
             let rate = series_rate(d1, d2);
             println!(

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use model_preview::preview::{PreviewError, PreviewSpec};
 use model_runtime::driver::{self, DriverError, RunOptions, RunStatus};
 use model_runtime::scene::{Scene, Solver};
+use workspace_tests::histories::max_abs_diff;
 
 const N: usize = 12;
 
@@ -61,14 +62,6 @@ fn v_tip(dir: &Path) -> Vec<f64> {
     let v = workspace_tests::histories::Csv::read(&dir.join("timeseries.csv")).column("v_tip");
     assert!(v.iter().all(|x| x.is_finite()));
     v
-}
-
-fn max_diff(a: &[f64], b: &[f64]) -> f64 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
 }
 
 /// ω_max/ω₁ squared above 1e4; generalized-α stable at 5 ms (many times the top period)
@@ -129,7 +122,10 @@ fn twelve_modes_implicit_stable_and_second_order_explicit_stops_naming_the_mode(
             v_tip(&r.dir)
         })
         .collect();
-    let (d1, d2) = (max_diff(&runs[0], &runs[1]), max_diff(&runs[1], &runs[2]));
+    let (d1, d2) = (
+        max_abs_diff(&runs[0], &runs[1]),
+        max_abs_diff(&runs[1], &runs[2]),
+    );
     let order = (d1 / d2).log2();
     println!(
         "generalized-α 4, 2, 1 ms: v_tip differences {d1:.3e}, {d2:.3e}, observed order {order:.3}"

@@ -65,17 +65,18 @@ fn generate() -> Result<(), String> {
         let feature_on =
             std::env::var_os(format!("CARGO_FEATURE_{}", stem.to_uppercase())).is_some();
         // The model's name (`model NAME`) and, for a spec compiled here, its declaration.
-        let (model, entry) = if own_crate && !feature_on {
+        let (model, entry) = if own_crate {
             let model = model_name(&spec).unwrap_or_else(|| stem.clone());
-            let entry = RegistryEntry::NotCompiled {
-                model: model.clone(),
-                spec_file: file.clone(),
-                hint: spec_crates::build_hint(&stem),
+            let entry = if feature_on {
+                RegistryEntry::Crate(spec_crates::lib_name(&stem))
+            } else {
+                RegistryEntry::NotCompiled {
+                    model: model.clone(),
+                    spec_file: file.clone(),
+                    hint: spec_crates::build_hint(&stem),
+                }
             };
             (model, entry)
-        } else if own_crate {
-            let model = model_name(&spec).unwrap_or_else(|| stem.clone());
-            (model, RegistryEntry::Crate(spec_crates::lib_name(&stem)))
         } else {
             let dv = model_gen::derive(&source).map_err(|d| render(&d))?;
             let mm = model_gen::discretize(&dv).map_err(|d| render(std::slice::from_ref(&d)))?;

@@ -551,19 +551,15 @@ fn cmd_scenes() -> Result<(), Failure> {
             ),
             // One line per scene: the first error and its help (for a model left out of
             // this build, the feature that compiles it).
-            Err(e) => {
-                let text = e.to_string();
-                let mut lines = text.lines().filter(|l| {
-                    let l = l.trim_start();
-                    l.starts_with("error") || l.starts_with("help")
-                });
-                let what = lines.next().unwrap_or_default().trim_start();
-                let what = what.strip_prefix("error: ").unwrap_or(what);
-                match lines.next() {
-                    Some(how) => format!("(does not validate: {what}; {})", how.trim_start()),
-                    None => format!("(does not validate: {what})"),
-                }
-            }
+            Err(e) => match e.first() {
+                Some(first) if !first.help().is_empty() => format!(
+                    "(does not validate: {}; help: {})",
+                    first.message(),
+                    first.help()
+                ),
+                Some(first) => format!("(does not validate: {})", first.message()),
+                None => format!("(does not validate: {e})"),
+            },
         };
         println!("  {name:<16} {desc}");
     }

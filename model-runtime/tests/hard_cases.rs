@@ -307,12 +307,7 @@ fn stiff_modes_implicit_survive_explicit_stop_with_the_mode_named() {
     let s = scene("hard/stiff_modes.toml", tmp.path(), short);
     let (_, lin) = driver::linearize_scene(&s, Basis::Eigenfunctions).unwrap();
     let fr = driver::natural_frequencies(&lin).unwrap();
-    let flexible: Vec<f64> = fr
-        .frequencies_rad_s
-        .iter()
-        .copied()
-        .filter(|w| *w > 0.0)
-        .collect();
+    let flexible = fr.elastic();
     let (w1, wmax) = (flexible[0], *flexible.last().unwrap());
     let period_min = 2.0 * std::f64::consts::PI / wmax;
     println!(

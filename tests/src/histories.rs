@@ -91,6 +91,26 @@ pub fn compiled_counts(model: &str, field: &str) -> Vec<usize> {
         .collect()
 }
 
+/// One line of a run's validity monitor for a test's output: the largest pruned-term
+/// ratio, when and which term, its bound, and what the sampling cost.
+pub fn validity_line(
+    v: &model_runtime::driver::ValiditySummary,
+    integration_wall_s: f64,
+) -> String {
+    format!(
+        "max pruned ratio {:?} at t = {:?}: {:?} (bound {:?}); {} terms, {} of {} samples, {:.4} s of {:.3} s",
+        v.max_pruned_ratio,
+        v.max_pruned_ratio_t,
+        v.max_pruned_ratio_term,
+        v.max_pruned_ratio_bound,
+        v.pruned_terms,
+        v.pruned_samples,
+        v.samples,
+        v.pruned_wall_s,
+        integration_wall_s,
+    )
+}
+
 /// Largest |value|.
 pub fn peak(h: &[(f64, f64)]) -> f64 {
     h.iter().map(|s| s.1.abs()).fold(0.0, f64::max)

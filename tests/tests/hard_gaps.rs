@@ -365,16 +365,8 @@ fn large_torque_reports_a_large_pruned_ratio_and_a_warning() {
     let summary = preview_run(&preview, &hard("large_torque.toml"), |t| t, tmp.path());
     let v = &summary.validity;
     println!(
-        "large_torque: max pruned ratio {:?} at t = {:?}: {:?} (bound {:?}); {} terms, {} of {} samples, {:.3} s of {:.3} s",
-        v.max_pruned_ratio,
-        v.max_pruned_ratio_t,
-        v.max_pruned_ratio_term,
-        v.max_pruned_ratio_bound,
-        v.pruned_terms,
-        v.pruned_samples,
-        v.samples,
-        v.pruned_wall_s,
-        summary.integration_wall_s,
+        "large_torque: {}",
+        workspace_tests::histories::validity_line(v, summary.integration_wall_s)
     );
     let ratio = v
         .max_pruned_ratio
@@ -403,17 +395,9 @@ fn spinup_reports_a_small_pruned_ratio() {
     let summary = preview_run(&arm_preview(), &path, |t| t, tmp.path());
     let v = &summary.validity;
     println!(
-        "spinup: max pruned ratio {:?} at t = {:?}: {:?} (bound {:?}); {} terms, {} of {} samples, {:.3} s of {:.3} s; warnings {:?}",
-        v.max_pruned_ratio,
-        v.max_pruned_ratio_t,
-        v.max_pruned_ratio_term,
-        v.max_pruned_ratio_bound,
-        v.pruned_terms,
-        v.pruned_samples,
-        v.samples,
-        v.pruned_wall_s,
-        summary.integration_wall_s,
-        summary.warnings,
+        "spinup: {}; warnings {:?}",
+        workspace_tests::histories::validity_line(v, summary.integration_wall_s),
+        summary.warnings
     );
     let ratio = v.max_pruned_ratio.expect("pruned ratio");
     assert!(ratio < v.max_pruned_ratio_bound.expect("bound"), "{ratio}");

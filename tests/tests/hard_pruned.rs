@@ -141,16 +141,8 @@ fn large_torque_warns_through_the_compiled_model() {
     assert_eq!(r.summary.status, RunStatus::Completed);
     let v = &r.summary.validity;
     println!(
-        "compiled large_torque: max pruned ratio {:?} at t = {:?}: {:?} (bound {:?}); {} terms, {} of {} samples, {:.4} s of {:.3} s",
-        v.max_pruned_ratio,
-        v.max_pruned_ratio_t,
-        v.max_pruned_ratio_term,
-        v.max_pruned_ratio_bound,
-        v.pruned_terms,
-        v.pruned_samples,
-        v.samples,
-        v.pruned_wall_s,
-        r.summary.integration_wall_s,
+        "compiled large_torque: {}",
+        workspace_tests::histories::validity_line(v, r.summary.integration_wall_s)
     );
     let ratio = v
         .max_pruned_ratio

@@ -82,12 +82,7 @@ fn twelve_modes_implicit_stable_and_second_order_explicit_stops_naming_the_mode(
     let plan = driver::plan(&s, &model, preview.catalog_entry()).expect("plan");
     let lin = driver::linearize(&model, &plan, 0.0).expect("linearization");
     let fr = driver::natural_frequencies(&lin).expect("frequencies");
-    let flexible: Vec<f64> = fr
-        .frequencies_rad_s
-        .iter()
-        .copied()
-        .filter(|w| *w > 0.0)
-        .collect();
+    let flexible = fr.elastic();
     let (w1, wmax) = (flexible[0], *flexible.last().expect("modes"));
     let period_min = 2.0 * std::f64::consts::PI / wmax;
     println!(

@@ -57,6 +57,18 @@ pub struct Frequencies {
     pub state_space_eigenvalues: Vec<(f64, f64)>,
 }
 
+impl Frequencies {
+    /// The positive frequencies, ascending: the elastic modes, without the rigid-body
+    /// zeros and the divergent (negative) entries.
+    pub fn elastic(&self) -> Vec<f64> {
+        self.frequencies_rad_s
+            .iter()
+            .copied()
+            .filter(|w| *w > 0.0)
+            .collect()
+    }
+}
+
 /// The scene's model linearized at time t about its initial unknowns, the driven (and
 /// removed) coordinates prescribed at their motions: the accelerations there are the
 /// drives' and the unknowns' under their forces, so the stiffness carries (∂M/∂q) q̈₀,

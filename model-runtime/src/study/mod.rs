@@ -19,6 +19,7 @@
 //! split into telescoping parts (time integration, then modes and basis against the most
 //! modes compiled, then the model against the reference) to say which dominates.
 
+mod parallel;
 mod plot;
 mod render;
 pub mod series;
@@ -26,7 +27,6 @@ pub mod series;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::driver::{self, DriverError, RunOptions};
@@ -761,19 +761,16 @@ fn run_all(
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let results: Vec<JobResult> = jobs
-        .par_iter()
-        .map(|&(s, r)| {
-            let dir = runs_dir.join(format!("s{s:03}-r{r}"));
-            let out = run_once(&settings[s], source, file, base, &dir, cap);
-            if r > 0 {
-                // Repeats are for the clock only; the first run's files stay.
-                let _ = std::fs::remove_dir_all(&dir);
-            }
-            bar.inc(1);
-            out.map(|m| ((s, r), m))
-        })
-        .collect();
+    let results: Vec<JobResult> = parallel::map(&jobs, |&(s, r)| {
+        let dir = runs_dir.join(format!("s{s:03}-r{r}"));
+        let out = run_once(&settings[s], source, file, base, &dir, cap);
+        if r > 0 {
+            // Repeats are for the clock only; the first run's files stay.
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        bar.inc(1);
+        out.map(|m| ((s, r), m))
+    });
     bar.finish_and_clear();
     let mut per: Vec<Vec<Option<Measured>>> = vec![vec![None; options.repeats]; settings.len()];
     for res in results {

@@ -4,7 +4,9 @@
 //!
 //! The handler is installed once per process, by the first run that asks for it
 //! ([`RunOptions::interruptible`](super::RunOptions)); library users that embed runs keep
-//! their own signal handling.
+//! their own signal handling. The signals are read on a thread of their own
+//! (signal-hook's iterator), so the messages and the exit are not limited to what is safe
+//! inside a signal handler. Unix only: elsewhere `install` says so and runs go on without.
 
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::OnceLock;
@@ -17,9 +19,18 @@ pub const EXIT_INTERRUPTED: i32 = 130;
 
 /// Install the handler (idempotent); the error says why signals cannot be caught.
 pub fn install() -> Result<(), String> {
-    INSTALLED
-        .get_or_init(|| {
-            ctrlc::set_handler(|| {
+    INSTALLED.get_or_init(listen).clone()
+}
+
+#[cfg(unix)]
+fn listen() -> Result<(), String> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
+        .map_err(|e| format!("cannot catch SIGINT and SIGTERM: {e}"))?;
+    std::thread::Builder::new()
+        .name("interrupt".into())
+        .spawn(move || {
+            for _ in signals.forever() {
                 if REQUESTS.fetch_add(1, Ordering::SeqCst) >= 1 {
                     eprintln!("\ninterrupted again: stopping now");
                     std::process::exit(EXIT_INTERRUPTED);
@@ -27,10 +38,15 @@ pub fn install() -> Result<(), String> {
                 eprintln!(
                     "\ninterrupt: finishing the current step and writing the summary (interrupt again to stop at once)"
                 );
-            })
-            .map_err(|e| e.to_string())
+            }
         })
-        .clone()
+        .map(|_| ())
+        .map_err(|e| format!("cannot start the interrupt thread: {e}"))
+}
+
+#[cfg(not(unix))]
+fn listen() -> Result<(), String> {
+    Err("interrupts are caught on Unix only; this run cannot be stopped cleanly".into())
 }
 
 /// Whether an interrupt arrived since the last [`reset`].

@@ -150,7 +150,7 @@ impl<'a> ReducedSystem<'a> {
             step_error: operator
                 .as_ref()
                 .and_then(|op| op.operator())
-                .map(|op| StepErrorMonitor::new(op.dim(), 0.0)),
+                .map(|op| StepErrorMonitor::new(op, 0.0)),
             operator,
             has_drive_channel: plan
                 .channels

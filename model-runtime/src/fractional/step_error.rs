@@ -39,13 +39,14 @@ pub struct StepErrorMonitor {
     seen: usize,
     max_estimate: f64,
     max_value: f64,
-    /// (α, Γ(1−α)) of the operator last observed: Γ once per run, not per step.
-    gamma_1ma: Option<(f64, f64)>,
+    /// Γ(1−α) of the operator watched, taken once rather than at every step.
+    gamma_1ma: f64,
 }
 
 impl StepErrorMonitor {
-    /// For an operator reset at t0.
-    pub fn new(dim: usize, t0: f64) -> Self {
+    /// For `op`, reset at t0.
+    pub fn new(op: &dyn FractionalOperator, t0: f64) -> Self {
+        let dim = op.dim();
         Self {
             current: vec![0.0; dim],
             extrapolated: vec![0.0; dim],
@@ -54,11 +55,12 @@ impl StepErrorMonitor {
             seen: 1,
             max_estimate: 0.0,
             max_value: 0.0,
-            gamma_1ma: None,
+            gamma_1ma: libm::tgamma(1.0 - op.alpha()),
         }
     }
 
-    /// Call with the step's new point just before `op.accept(t, x)`.
+    /// Call with the step's new point just before `op.accept(t, x)`, `op` the operator
+    /// the monitor was made for.
     pub fn observe(
         &mut self,
         op: &dyn FractionalOperator,
@@ -74,21 +76,13 @@ impl StepErrorMonitor {
             let w = op.diagonal_weight(t)?;
             let [t2, t1, tn] = self.times;
             let alpha = op.alpha();
-            let gamma_1ma = match self.gamma_1ma {
-                Some((a, g)) if a == alpha => g,
-                _ => {
-                    let g = libm::tgamma(1.0 - alpha);
-                    self.gamma_1ma = Some((alpha, g));
-                    g
-                }
-            };
             let (ta, tb, h) = (t - t1, t - tn, tn - t1);
             let local = alpha
                 * ta.powf(1.0 - alpha)
                 * (ta * tb / (1.0 - alpha) - (ta + tb) * ta / (2.0 - alpha)
                     + ta * ta / (3.0 - alpha));
             let history = 0.25 * h.powi(3) * (ta.powf(-alpha) - (t - self.t0).powf(-alpha));
-            let gain = (local + history.max(0.0)) / gamma_1ma / ((t - t2) * ta * tb);
+            let gain = (local + history.max(0.0)) / self.gamma_1ma / ((t - t2) * ta * tb);
             if w > 0.0 && gain.is_finite() {
                 for (&c, &e) in self.current.iter().zip(&self.extrapolated) {
                     let estimate = ((c - e) / w).abs() * gain;

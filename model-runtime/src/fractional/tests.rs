@@ -941,7 +941,7 @@ fn step_error_indicator_vs_truth(
         Box::new(soe(alpha, 1, min_step(&grid), 1.0, 1e-12))
     };
     op.reset(0.0, &[x_of(0.0)]).unwrap();
-    let mut monitor = StepErrorMonitor::new(1, 0.0);
+    let mut monitor = StepErrorMonitor::new(op.as_ref(), 0.0);
     let mut truth: f64 = 0.0;
     let mut out = [0.0];
     for &t in &grid[1..] {

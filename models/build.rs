@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use model_gen::codegen::registry::{
-    model_name, registry_source, runtime_decl, select_own, RegistryEntry,
+    declare, model_name, registry_source, select_own, RegistryEntry,
 };
 use model_gen::codegen::spec_crates::{self, COMMAND};
 use model_gen::syntax::diagnostic::render_all;
@@ -78,10 +78,7 @@ fn generate() -> Result<(), String> {
             };
             (model, entry)
         } else {
-            let dv = model_gen::derive(&source).map_err(|d| render(&d))?;
-            let mm = model_gen::discretize(&dv).map_err(|d| render(std::slice::from_ref(&d)))?;
-            let fields: Vec<&str> = mm.fields.iter().map(|f| dv.model.name(*f)).collect();
-            let decl = runtime_decl(&spec, &dv, &fields).map_err(|d| render(&d))?;
+            let (_, _, decl) = declare(&spec, &source).map_err(|d| render(&d))?;
             inline.push(shown.clone());
             (
                 decl.model.clone(),

@@ -114,14 +114,11 @@ fn spec_error(
 }
 
 fn expand_spec(rel: &LitStr) -> syn::Result<proc_macro2::TokenStream> {
-    use model_gen::codegen::registry::{runtime_decl, select_own, spec_crate_source};
+    use model_gen::codegen::registry::{declare, select_own, spec_crate_source};
     let (path, source) = read_spec(rel)?;
     let fail = |d: &[model_gen::syntax::diagnostic::Diagnostic]| spec_error(rel, d, &source);
     let spec = model_gen::syntax::parser::parse(&source).map_err(|d| fail(&d))?;
-    let dv = model_gen::derive(&source).map_err(|d| fail(&d))?;
-    let mm = model_gen::codegen::discretize::discretize(&dv).map_err(|d| fail(&[d]))?;
-    let fields: Vec<&str> = mm.fields.iter().map(|f| dv.model.name(*f)).collect();
-    let mut decl = runtime_decl(&spec, &dv, &fields).map_err(|d| fail(&d))?;
+    let (_, _, mut decl) = declare(&spec, &source).map_err(|d| fail(&d))?;
     // The build-time narrowing, as crate `models` applies it to the specs it compiles
     // itself (and where it checks the entries that name other models).
     if let Ok(setting) = std::env::var("FLEXARM_VARIANTS") {

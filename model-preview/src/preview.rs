@@ -8,7 +8,7 @@ use std::time::Instant;
 use model_gen::algebra::expr::coef_f64;
 use model_gen::codegen::emit::effect_needs;
 use model_gen::codegen::layout::{layout, layout_part, Layout, Variant as GenVariant};
-use model_gen::codegen::registry::{runtime_decl, RuntimeDecl};
+use model_gen::codegen::registry::{declare, RuntimeDecl};
 use model_gen::mechanics::model::SymKind;
 use model_gen::syntax::diagnostic::render_all;
 use model_gen::Derivation;
@@ -78,10 +78,7 @@ impl PreviewSpec {
             PreviewError::Spec(render_all(d, shown, source))
         };
         let spec = model_gen::syntax::parser::parse(source).map_err(|d| render(&d))?;
-        let dv = model_gen::derive(source).map_err(|d| render(&d))?;
-        let mm = model_gen::discretize(&dv).map_err(|d| render(std::slice::from_ref(&d)))?;
-        let fields: Vec<&str> = mm.fields.iter().map(|f| dv.model.name(*f)).collect();
-        let decl = runtime_decl(&spec, &dv, &fields).map_err(|d| render(&d))?;
+        let (dv, mm, decl) = declare(&spec, source).map_err(|d| render(&d))?;
         let (parts, unprojected) = model_gen::codegen::pruned::pruned_parts(&dv);
         let unlaid = parts
             .iter()

@@ -80,6 +80,12 @@ pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Differences of one column between three successively refined runs, (|coarse − mid|,
+/// |mid − fine|): the pair an observed order of convergence is read from.
+pub fn successive_diffs(coarse: &[f64], mid: &[f64], fine: &[f64]) -> (f64, f64) {
+    (max_abs_diff(coarse, mid), max_abs_diff(mid, fine))
+}
+
 /// The mode counts of a compiled model's variants (its fields' count where they agree,
 /// read off `field`), from the installed registry.
 pub fn compiled_counts(model: &str, field: &str) -> Vec<usize> {

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use model_runtime::driver::{self, RunOptions, RunStatus};
 use model_runtime::model::Basis;
 use model_runtime::scene::{Scene, Solver};
-use workspace_tests::histories::max_abs_diff;
+use workspace_tests::histories::{max_abs_diff, successive_diffs};
 
 fn hard(file: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -59,8 +59,7 @@ fn orders(file: &str, solvers: [Solver; 3], columns: &[&str], tmp: &Path) -> Vec
         .iter()
         .enumerate()
         .map(|(c, name)| {
-            let d1 = max_abs_diff(&runs[0][c], &runs[1][c]);
-            let d2 = max_abs_diff(&runs[1][c], &runs[2][c]);
+            let (d1, d2) = successive_diffs(&runs[0][c], &runs[1][c], &runs[2][c]);
             let p = (d1 / d2).log2();
             println!("{file} {name}: differences {d1:.3e}, {d2:.3e}; observed order {p:.3}");
             p
@@ -302,8 +301,7 @@ fn prescribed_acceleration_jump_is_fourth_order_on_the_corner_and_first_across_i
         .enumerate()
         .map(|(k, &dt)| across(dt, k))
         .collect();
-    let d1 = max_abs_diff(&runs[0], &runs[1]);
-    let d2 = max_abs_diff(&runs[1], &runs[2]);
+    let (d1, d2) = successive_diffs(&runs[0], &runs[1], &runs[2]);
     let p = (d1 / d2).log2();
     println!("rate_ramp_corner across the jump v_tip: differences {d1:.3e}, {d2:.3e}; observed order {p:.3}");
     assert!(

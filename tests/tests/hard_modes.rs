@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use model_runtime::driver::{self, RunOptions, RunStatus};
 use model_runtime::scene::Solver;
-use workspace_tests::histories::max_abs_diff;
+use workspace_tests::histories::{max_abs_diff, successive_diffs};
 
 /// The counts compared.
 const COUNTS: [usize; 3] = [4, 6, 8];
@@ -169,8 +169,7 @@ fn refine(
         .iter()
         .enumerate()
         .map(|(c, name)| {
-            let d1 = max_abs_diff(&runs[0][c], &runs[1][c]);
-            let d2 = max_abs_diff(&runs[1][c], &runs[2][c]);
+            let (d1, d2) = successive_diffs(&runs[0][c], &runs[1][c], &runs[2][c]);
             let floor = max_abs_diff(&runs[2][c], &fine[c]);
             let scale = runs[2][c].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
             let rate = series_rate(d1, d2);

@@ -313,14 +313,9 @@ fn catalogue_entry(
     rt: &str,
 ) -> String {
     let dissipative: Vec<String> = dissipative.iter().map(|e| format!("{e:?}")).collect();
-    let fractional = match fractional {
-        Some(e) => format!("Some({e:?})"),
-        None => "None".to_string(),
-    };
-    let not_compiled = match not_compiled {
-        Some(h) => format!("Some({h:?})"),
-        None => "None".to_string(),
-    };
+    // An `Option<&str>` as Rust source.
+    let option = |x: Option<&str>| x.map_or("None".to_string(), |x| format!("Some({x:?})"));
+    let (fractional, not_compiled) = (option(fractional), option(not_compiled));
     format!(
         "{rt}::catalog::CompiledModel {{\n        name: {model:?},\n        spec: {spec_file:?},\n        variants: &[\n            {variants}],\n        dissipative_effects: &[{}],\n        fractional_effect: {fractional},\n        not_compiled: {not_compiled},\n    }}",
         dissipative.join(", ")

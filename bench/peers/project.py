@@ -17,7 +17,9 @@ MODEL_GEN = ROOT / "target" / "release" / "model-gen"
 
 def scene_variant(scene, modes, solver, out_dir, duration, model=None):
     """The scene's text with its modes, duration, [solver] table and output dir (and, if
-    given, its model) replaced."""
+    given, its model) replaced, and no plots: Exudyn's timed solve writes no files and
+    draws nothing, so the project's run writes its CSV and summary but not its SVGs (half
+    of a long run's instructions at one mode, docs/performance.md "Output")."""
     text = (ROOT / scene).read_text()
     if model is not None:
         text, k = re.subn(r'(?m)^model = ".*"$', f'model = "{model}"', text)
@@ -35,6 +37,10 @@ def scene_variant(scene, modes, solver, out_dir, duration, model=None):
     rest = tail.split("\n[", 1)
     after = ("\n[" + rest[1]) if len(rest) > 1 else ""
     after = re.sub(r'(?m)^dir = ".*"$', f'dir = "{out_dir}"', after)
+    after = re.sub(r"(?m)^plots = .*\n", "", after)
+    after, k = re.subn(r"(?m)^\[output\]$", "[output]\nplots = false", after)
+    if k != 1:
+        raise ValueError(f"{scene}: no single [output] table")
     return head + "[solver]\n" + solver + "\n" + after
 
 

@@ -38,6 +38,31 @@ fn term_table(out: &mut String, model: &Model, e: &Expr, eq: Option<&Atom>) {
     out.push('\n');
 }
 
+/// The order table under a displayed force or elimination (nothing under a zero).
+fn orders(out: &mut String, model: &Model, e: &Expr, eq: Option<&Atom>) {
+    if !e.is_zero() {
+        term_table(out, model, e, eq);
+    }
+}
+
+/// The order table of a vector's shown terms, component by component.
+fn vector_orders(out: &mut String, model: &Model, v: &Comps, frame: usize) {
+    let axis = latex_name(&model.frames.list[frame].name.replace('@', "_"));
+    out.push_str("| component | term | order |\n|---|---|---|\n");
+    for (i, e) in v.iter().enumerate() {
+        for (m, c) in &e.terms {
+            let _ = writeln!(
+                out,
+                "| $\\mathbf{{{axis}}}_{}$ | ${}$ | ${}$ |",
+                i + 1,
+                term_latex(model, m, c, true),
+                order_str(model.monomial_order(m))
+            );
+        }
+    }
+    out.push('\n');
+}
+
 fn display(out: &mut String, lhs: &str, e: &str) {
     let _ = writeln!(out, "$$\n{lhs} = {e}\n$$\n");
 }
@@ -53,7 +78,8 @@ pub fn markdown(dv: &Derivation) -> String {
     let _ = writeln!(
         o,
         "Derived by Kane's method from the spec. Orders of magnitude are powers of \
-         $\\epsilon = {}$; every term carries its order. Time derivatives shift the order by \
+         $\\epsilon = {}$; a table under each vector, force, elimination and equation gives \
+         every term's order. Time derivatives shift the order by \
          {}, space derivatives by {}.\n",
         m.epsilon, m.time_shift, m.space_shift
     );
@@ -160,27 +186,17 @@ fn kinematics(o: &mut String, dv: &Derivation) {
     for (bi, b) in m.bodies.iter().enumerate() {
         let k = &dv.kinematics.bodies[bi];
         let _ = writeln!(o, "**{}**\n", b.name);
-        display(
-            o,
-            "{}^R\\boldsymbol{\\omega}",
-            &vector_latex(m, &show(&k.omega), k.ang_frame),
-        );
-        display(
-            o,
-            "{}^R\\mathbf{v}",
-            &vector_latex(m, &show(&k.vel), k.lin_frame),
-        );
-        display(
-            o,
-            "{}^R\\mathbf{a}",
-            &vector_latex(m, &show(&k.acc), k.lin_frame),
-        );
+        let mut shown = vec![
+            ("{}^R\\boldsymbol{\\omega}", show(&k.omega), k.ang_frame),
+            ("{}^R\\mathbf{v}", show(&k.vel), k.lin_frame),
+            ("{}^R\\mathbf{a}", show(&k.acc), k.lin_frame),
+        ];
         if let Some(s) = &k.beam {
-            display(
-                o,
-                "{}^R\\mathbf{a}^{dm}",
-                &vector_latex(m, &show(&s.dm_acc), k.lin_frame),
-            );
+            shown.push(("{}^R\\mathbf{a}^{dm}", show(&s.dm_acc), k.lin_frame));
+        }
+        for (lhs, v, frame) in shown {
+            display(o, lhs, &vector_latex(m, &v, frame));
+            vector_orders(o, m, &v, frame);
         }
     }
 }
@@ -231,10 +247,12 @@ fn generalized_forces(o: &mut String, dv: &Derivation) {
             _ => format!("F^*_{{{}}}", eq_name_latex(m, &e.coord)),
         };
         display(o, &lhs, &expr_latex(m, &e.inertia_total));
+        orders(o, m, &e.inertia_total, Some(&e.coord));
     }
     o.push_str("\n## 6. Generalized active forces\n\nFor ODE coordinates, per body in strong form (internal resultants acting on every section and reactions on the end bodies), then the total with the resultants integrated by parts.\n\n");
     for e in &dv.equations {
         let n = eq_name_latex(m, &e.coord);
+        let eq = Some(&e.coord);
         match e.kind {
             EqKind::Ode => {
                 for p in &e.active {
@@ -243,12 +261,14 @@ fn generalized_forces(o: &mut String, dv: &Derivation) {
                         &format!("(F_{{{n}}})_{{\\mathrm{{{}}}}}", p.body),
                         &expr_latex(m, &p.expr),
                     );
+                    orders(o, m, &p.expr, eq);
                 }
                 display(o, &format!("F_{{{n}}}"), &expr_latex(m, &e.active_total));
             }
             EqKind::Field => display(o, &format!("dF_{{{n}}}"), &expr_latex(m, &e.active_total)),
             EqKind::Boundary => display(o, &format!("F_{{{n}}}"), &expr_latex(m, &e.active_total)),
         }
+        orders(o, m, &e.active_total, eq);
     }
 }
 
@@ -270,11 +290,13 @@ fn eliminations(o: &mut String, dv: &Derivation) {
                     .unwrap_or_default()
             );
             display(o, &format!("{u}'"), &expr_latex(m, &el.derivative));
+            orders(o, m, &el.derivative, None);
             display(
                 o,
                 &format!("{{{u}}}_{{{}}}", hi_name(m, el.unknown)),
                 &expr_latex(m, &el.at_tip),
             );
+            orders(o, m, &el.at_tip, None);
             display(o, &format!("{u}(x)"), &expr_latex(m, &el.unknown_expr));
             term_table(o, m, &el.unknown_expr, None);
             display(o, &format!("{f}(x)"), &expr_latex(m, &el.field_expr));

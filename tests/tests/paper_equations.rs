@@ -1,6 +1,7 @@
-//! The paper's equations 3, 7, 9-12, 14 (the kinematics), 17-28, 32-45, 46 and 47-52,
-//! derived by hand (in these strings, in the spec's own syntax) and held against the
-//! engine's output in canonical form.
+//! The paper's equations 1-14 (the kinematics), Table 4 (the partial velocities), 17-28,
+//! 32-45, 46 and 47-52, derived by hand (in these strings, in the spec's own syntax, or
+//! built here from the hand-written rotation matrix) and held against the engine's output
+//! in canonical form; and the order tables of the `model-gen equations` report.
 //!
 //! Where the printed equation differs, the hand derivation wins and the case is explained
 //! in docs/paper-errata.md (cited here as E1, E2, ...).
@@ -15,7 +16,10 @@
 //! rule, i.e. terms `drop` orders below its leading term are gone. E(1 + kappa D^alpha)
 //! applies to every bending resultant.
 
+use model_gen::algebra::expr::{Atom, Expr, Point};
+use model_gen::mechanics::model::{BodyKind, SymKind, TargetIR};
 use model_gen::reduction::equation::PrunedEquation;
+use model_gen::reduction::prune::Pruner;
 use model_gen::Derivation;
 use std::sync::OnceLock;
 use workspace_tests::*;
@@ -542,5 +546,608 @@ fn eqs9_and_14_payload_velocity_and_acceleration() {
             "ddot(v@L) + L*ddot(theta) + 2*dot(u@L)*dot(theta) - v@L*dot(theta)^2",
             "ddot(d) + ddot(w@L)",
         ],
+    );
+}
+
+// ------------------------------------- kinematics to first order (eqs. 1, 2, 4-6, 8, 13)
+//
+// The paper's eq. 1 is the section's rotation to first order in the slopes, and every
+// kinematic equation it derives from it is first order in the deflections. The spec states
+// the finite rotation; here each engine quantity is held exactly against a hand derivation
+// with that rotation, and its first order against the printed equation.
+
+type Vec3 = [Expr; 3];
+type Mat3 = [Vec3; 3];
+
+/// First order in the deflections: the sines and cosines of the slopes expanded, then every
+/// term of degree two or more in the fields dropped (y, z and the base coordinates are not
+/// deflections).
+fn first_order(e: &Expr) -> Expr {
+    let m = &arm().model;
+    Pruner::new(m).expand_small(e, 20).filter(|mono, _| {
+        let degree: i32 = mono
+            .0
+            .iter()
+            .filter(|(a, _)| {
+                matches!(a, Atom::Field { sym, .. }
+                    if matches!(m.info(*sym).kind, SymKind::Field { .. }))
+            })
+            .map(|(_, p)| *p)
+            .sum();
+        degree <= 1
+    })
+}
+
+fn first3(v: &Vec3) -> Vec3 {
+    [first_order(&v[0]), first_order(&v[1]), first_order(&v[2])]
+}
+
+fn hand3(t: [&str; 3]) -> Vec3 {
+    t.map(|s| hand(arm(), s))
+}
+
+fn dot(a: &Vec3, b: &Vec3) -> Expr {
+    a[0].mul(&b[0]).add(&a[1].mul(&b[1])).add(&a[2].mul(&b[2]))
+}
+
+fn mat_vec(m: &Mat3, v: &Vec3) -> Vec3 {
+    [dot(&m[0], v), dot(&m[1], v), dot(&m[2], v)]
+}
+
+fn transpose(m: &Mat3) -> Mat3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| m[j][i].clone()))
+}
+
+fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
+    let bt = transpose(b);
+    std::array::from_fn(|i| std::array::from_fn(|j| dot(&a[i], &bt[j])))
+}
+
+/// The section frame by hand, r <- j: yaw by a = v' about r3, then pitch by -b = -w' about
+/// the turned 2-axis (the spec's `rotate v' about 3 then rotate -w' about 2`). `at` is ""
+/// for the section at x, "@L" for the payload.
+fn rotation(at: &str) -> [[String; 3]; 3] {
+    let (sa, ca) = (format!("sin(v'{at})"), format!("cos(v'{at})"));
+    let (sb, cb) = (format!("sin(w'{at})"), format!("cos(w'{at})"));
+    [
+        [
+            format!("{ca}*{cb}"),
+            format!("-{sa}"),
+            format!("-{ca}*{sb}"),
+        ],
+        [format!("{sa}*{cb}"), ca.clone(), format!("-{sa}*{sb}")],
+        [sb, "0".into(), cb],
+    ]
+}
+
+fn rotation_expr(at: &str) -> Mat3 {
+    rotation(at).map(|row| row.map(|s| hand(arm(), &s)))
+}
+
+fn frame(name: &str) -> &'static model_gen::algebra::frames::Frame {
+    let frames = &arm().model.frames;
+    let f = frames
+        .find(name)
+        .unwrap_or_else(|| panic!("no frame {name}"));
+    &frames.list[f]
+}
+
+#[test]
+fn eq1_rotation_matrix_of_the_section() {
+    let dv = arm();
+    // Eq. 1 read column by column: j1 = r1 + v' r2 + w' r3, j2 = -v' r1 + r2,
+    // j3 = -w' r1 + r3; it is the first order of the finite yaw-then-pitch rotation.
+    let paper = [["1", "-v'", "-w'"], ["v'", "1", "0"], ["w'", "0", "1"]];
+    for (name, at) in [("j", ""), ("j@L", "@L")] {
+        let f = frame(name);
+        assert_eq!(dv.model.frames.list[f.parent.expect("parent")].name, "r");
+        let exact = rotation(at);
+        for i in 0..3 {
+            for k in 0..3 {
+                let what = format!("eq. 1 R[{}][{}] of {name}", i + 1, k + 1);
+                assert_same(dv, &what, &f.to_parent[i][k], &exact[i][k]);
+                let first = paper[i][k].replace('\'', &format!("'{at}"));
+                assert_same(dv, &what, &first_order(&f.to_parent[i][k]), &first);
+            }
+        }
+    }
+    // Euler-Bernoulli: the section stays normal to the centroid line, j1 along its tangent
+    // d/dx[(x + u) r1 + v r2 + (w + d) r3] (to first order; u' is a stretch, no rotation).
+    let tangent = &kin("link").beam.as_ref().expect("a beam").tangent;
+    assert_vec(
+        "tangent of the centroid line",
+        tangent,
+        ["1 + u'", "v'", "w'"],
+    );
+}
+
+#[test]
+fn eq2_position_of_a_mass_element() {
+    let dv = arm();
+    let body = |name: &str| {
+        &dv.model
+            .bodies
+            .iter()
+            .find(|b| b.name == name)
+            .expect(name)
+            .kind
+    };
+    let BodyKind::Beam {
+        centroid, cframe, ..
+    } = body("link")
+    else {
+        panic!("the link is a beam")
+    };
+    assert_eq!(dv.model.frames.list[*cframe].name, "r");
+    // B r^A + R r^B: the centroid, the base's d along r3.
+    assert_vec("eq. 2 centroid", centroid, ["x + u", "v", "w + d"]);
+    // A r^dm = y j2 + z j3 in r: the second and third columns of the rotation.
+    let offset = &kin("link").beam.as_ref().expect("a beam").offset;
+    assert_vec(
+        "eq. 2 A r^dm (finite rotation)",
+        offset,
+        [
+            "-y*sin(v') - z*cos(v')*sin(w')",
+            "y*cos(v') - z*sin(v')*sin(w')",
+            "z*cos(w')",
+        ],
+    );
+    let position: Vec3 = std::array::from_fn(|i| centroid[i].add(&offset[i]));
+    assert_vec(
+        "eq. 2 R r^dm (first order)",
+        &first3(&position),
+        ["x + u - y*v' - z*w'", "v + y", "w + z + d"],
+    );
+    // The payload is eq. 2 at x = L, y = z = 0 (Table 1: its mass centre at x = L).
+    let BodyKind::Rigid {
+        position,
+        pos_frame,
+        ..
+    } = body("payload")
+    else {
+        panic!("the payload is rigid")
+    };
+    assert_eq!(dv.model.frames.list[*pos_frame].name, "r");
+    assert_vec("payload position", position, ["L + u@L", "v@L", "w@L + d"]);
+    let li = dv
+        .model
+        .bodies
+        .iter()
+        .position(|b| b.name == "link")
+        .expect("link");
+    let d = dv.model.body_domain(li);
+    for i in 0..3 {
+        assert_eq!(centroid[i].at(Point::Hi, &d), position[i], "r{}", i + 1);
+    }
+}
+
+#[test]
+fn eq4_angular_velocity_from_the_rotation_matrix() {
+    let dv = arm();
+    let f = frame("j");
+    let rot = &f.to_parent;
+    // Exactly: R^T dR/dt is skew, and its entries are B omega A in j components (the paper
+    // calls them r components; dR/dt R^T would give those, E20).
+    let w = mat_mul(&transpose(rot), &rot.clone().map(|row| row.map(|e| e.dt())));
+    for (i, row) in w.iter().enumerate() {
+        for (k, e) in row.iter().enumerate() {
+            assert!(e.add(&w[k][i]).is_zero(), "R^T R' skew at {i},{k}");
+        }
+    }
+    let omega_j = [w[2][1].clone(), w[0][2].clone(), w[1][0].clone()];
+    assert_vec(
+        "eq. 4 B omega A in j (finite rotation)",
+        &omega_j,
+        ["dot(v')*sin(w')", "-dot(w')", "dot(v')*cos(w')"],
+    );
+    // In r it is what the engine composes from the rotation chain without differentiating
+    // a matrix (algebra/frames.rs).
+    let in_r = ["dot(w')*sin(v')", "-dot(w')*cos(v')", "dot(v')"];
+    assert_vec("eq. 4 B omega A in r", &mat_vec(rot, &omega_j), in_r);
+    assert_vec("engine: omega of j relative to r", &f.omega_rel, in_r);
+    // The paper's first-order matrix: R1^T dR1/dt = S' + S^T S'. The second part is not
+    // skew; every one of its terms (a slope times a slope rate) is of order eps^3 by Table
+    // 2, as the text after eq. 4 says.
+    let paper =
+        [["1", "-v'", "-w'"], ["v'", "1", "0"], ["w'", "0", "1"]].map(|r| r.map(|s| hand(dv, s)));
+    let w1 = mat_mul(
+        &transpose(&paper),
+        &paper.clone().map(|row| row.map(|e| e.dt())),
+    );
+    let printed = [
+        ["v'*dot(v') + w'*dot(w')", "-dot(v')", "-dot(w')"],
+        ["dot(v')", "v'*dot(v')", "v'*dot(w')"],
+        ["dot(w')", "w'*dot(v')", "w'*dot(w')"],
+    ];
+    for i in 0..3 {
+        for k in 0..3 {
+            assert_same(
+                dv,
+                &format!("R1^T R1' [{i}][{k}]"),
+                &w1[i][k],
+                printed[i][k],
+            );
+            for m in w1[i][k].terms.keys() {
+                if m.0.len() > 1 {
+                    assert_eq!(dv.model.monomial_order(m), 3, "[{i}][{k}]");
+                }
+            }
+        }
+    }
+    // Without them, eq. 5's B omega A = -w'-dot r2 + v'-dot r3 ...
+    assert_vec(
+        "eq. 4 first order",
+        &first3(&omega_j),
+        ["0", "-dot(w')", "dot(v')"],
+    );
+    // ... and they cannot be kept: the skew part of S^T S' gives omega_1 = (b a' - a b')/2,
+    // which is neither the finite rotation's j component (a' b) nor its r component
+    // (b' a). At eps^3 the angular velocity depends on how eq. 1 is completed (E4, E20).
+    let skew1 = w1[2][1]
+        .sub(&w1[1][2])
+        .scale(&model_gen::algebra::expr::ratio(1, 2));
+    assert_same(dv, "skew part", &skew1, "(w'*dot(v') - v'*dot(w'))/2");
+    assert_same(
+        dv,
+        "finite, in j, eps^3",
+        &Pruner::new(&dv.model).expand_small(&omega_j[0], 5),
+        "w'*dot(v')",
+    );
+    assert_same(
+        dv,
+        "finite, in r, eps^3",
+        &Pruner::new(&dv.model).expand_small(&f.omega_rel[0], 5),
+        "v'*dot(w')",
+    );
+}
+
+#[test]
+fn eq5_angular_velocity_of_the_section() {
+    let dv = arm();
+    let link = kin("link");
+    assert_eq!(dv.model.frames.list[link.ang_frame].name, "r");
+    assert_vec(
+        "eq. 5 omega^A (finite rotation)",
+        &link.omega,
+        [
+            "dot(w')*sin(v')",
+            "-dot(w')*cos(v')",
+            "dot(theta) + dot(v')",
+        ],
+    );
+    assert_vec(
+        "eq. 5 omega^A (first order)",
+        &first3(&link.omega),
+        ["0", "-dot(w')", "dot(v') + dot(theta)"],
+    );
+    // The r1 term eq. 5 drops, w'-dot v', is the eps^3 of the text, four orders below
+    // theta-dot.
+    let r1 = Pruner::new(&dv.model).expand_small(&link.omega[0], 4);
+    assert_same(dv, "eq. 5 dropped", &r1, "v'*dot(w')");
+    let (m, _) = r1.terms.iter().next().expect("one term");
+    assert_eq!(dv.model.monomial_order(m), 3);
+}
+
+#[test]
+fn eqs6_7_12_velocity_and_acceleration_of_a_mass_element() {
+    // Eq. 6, d*/dt R_r^dm + theta-dot r3 x R_r^dm, with eq. 2's position for the finite
+    // rotation; then u (not its rates) neglected, x + u = x (Table 4 note, E11).
+    let s = kin("link").beam.as_ref().expect("a beam");
+    assert_vec(
+        "eq. 6 v^dm (finite rotation)",
+        &s.dm_vel,
+        [
+            "dot(u) - y*cos(v')*dot(v') + z*sin(v')*sin(w')*dot(v') - z*cos(v')*cos(w')*dot(w')
+             - dot(theta)*(v + y*cos(v') - z*sin(v')*sin(w'))",
+            "dot(v) - y*sin(v')*dot(v') - z*cos(v')*sin(w')*dot(v') - z*sin(v')*cos(w')*dot(w')
+             + dot(theta)*(x - y*sin(v') - z*cos(v')*sin(w'))",
+            "dot(d) + dot(w) - z*sin(w')*dot(w')",
+        ],
+    );
+    // Eq. 7 with y, z: x1 = x - y v' - z w', x1-dot = u-dot - y v'-dot - z w'-dot.
+    assert_vec(
+        "eq. 7 v^dm (first order)",
+        &first3(&s.dm_vel),
+        [
+            "dot(u) - y*dot(v') - z*dot(w') - (v + y)*dot(theta)",
+            "dot(v) + (x - y*v' - z*w')*dot(theta)",
+            "dot(d) + dot(w)",
+        ],
+    );
+    // Eq. 12 with y, z: the transport theorem once more on eq. 7.
+    assert_vec(
+        "eq. 12 a^dm (first order)",
+        &first3(&s.dm_acc),
+        [
+            "ddot(u) - y*ddot(v') - z*ddot(w') - (v + y)*ddot(theta) - 2*dot(v)*dot(theta)
+             - (x - y*v' - z*w')*dot(theta)^2",
+            "ddot(v) + (x - y*v' - z*w')*ddot(theta) + 2*(dot(u) - y*dot(v') - z*dot(w'))*dot(theta)
+             - (v + y)*dot(theta)^2",
+            "ddot(d) + ddot(w)",
+        ],
+    );
+}
+
+#[test]
+fn eqs8_13_payload_angular_velocity_and_acceleration() {
+    let dv = arm();
+    let p = kin("payload");
+    // The engine writes the payload's rotation in its own frame j@L (the inertia is
+    // diagonal there): omega = Omega (sin b j1 + cos b j3) - b-dot j2, Omega = theta-dot +
+    // a-dot (E4).
+    assert_eq!(dv.model.frames.list[p.ang_frame].name, "j@L");
+    let om = "(dot(theta) + dot(v'@L))";
+    let al = "(ddot(theta) + ddot(v'@L))";
+    assert_vec(
+        "omega^C in j@L",
+        &p.omega,
+        [
+            &format!("{om}*sin(w'@L)"),
+            "-dot(w'@L)",
+            &format!("{om}*cos(w'@L)"),
+        ],
+    );
+    assert_vec(
+        "alpha^C in j@L",
+        &p.alpha,
+        [
+            &format!("{al}*sin(w'@L) + {om}*cos(w'@L)*dot(w'@L)"),
+            "-ddot(w'@L)",
+            &format!("{al}*cos(w'@L) - {om}*sin(w'@L)*dot(w'@L)"),
+        ],
+    );
+    // In r (the paper's frame), with eq. 1 at L by hand.
+    let rot = rotation_expr("@L");
+    let omega_r = mat_vec(&rot, &p.omega);
+    assert_vec(
+        "omega^C in r (finite rotation)",
+        &omega_r,
+        [
+            "dot(w'@L)*sin(v'@L)",
+            "-dot(w'@L)*cos(v'@L)",
+            "dot(theta) + dot(v'@L)",
+        ],
+    );
+    assert_vec(
+        "eq. 8 omega^C (first order)",
+        &first3(&omega_r),
+        ["0", "-dot(w'@L)", "dot(theta) + dot(v'@L)"],
+    );
+    // alpha in r: d*/dt omega_r + theta-dot r3 x omega_r.
+    let alpha_r = mat_vec(&rot, &p.alpha);
+    assert_vec(
+        "alpha^C in r (finite rotation)",
+        &alpha_r,
+        [
+            &format!("ddot(w'@L)*sin(v'@L) + dot(w'@L)*{om}*cos(v'@L)"),
+            &format!("-ddot(w'@L)*cos(v'@L) + dot(w'@L)*{om}*sin(v'@L)"),
+            "ddot(theta) + ddot(v'@L)",
+        ],
+    );
+    assert_vec(
+        "eq. 13 alpha^C (first order)",
+        &first3(&alpha_r),
+        [
+            "dot(w'@L)*dot(theta)",
+            "-ddot(w'@L)",
+            "ddot(theta) + ddot(v'@L)",
+        ],
+    );
+}
+
+// ------------------------------------------------ Table 4: partial velocities (section 3.1.4)
+
+/// The engine's partial velocity of `body` for `coord`, pruned with the spec's `prune
+/// partials`, and the frame it is written in.
+fn derived_partial(coord: &str, body: &str, angular: bool) -> (&'static Vec3, &'static str) {
+    let dv = arm();
+    let c = coord_atom(coord);
+    let p = dv
+        .partials
+        .iter()
+        .find(|p| p.coord == c && dv.model.bodies[p.body].name == body && p.angular == angular)
+        .unwrap_or_else(|| panic!("no derived partial of {body} for {coord}"));
+    (&p.value, &dv.model.frames.list[p.frame].name)
+}
+
+fn coord_atom(text: &str) -> Atom {
+    coord(arm(), text)
+}
+
+/// The exact partial velocity (no pruning) of `body` for `coord`, in the body's frame.
+fn exact_partial(coord: &str, body: &str, angular: bool) -> Vec3 {
+    let speed = model_gen::mechanics::model::raise_dt(&coord_atom(coord), 1);
+    let k = kin(body);
+    let v = if angular { &k.omega } else { &k.vel };
+    v.clone().map(|e| e.partial(&speed))
+}
+
+#[test]
+fn table4_partial_velocities() {
+    let dv = arm();
+    // The table as printed (in r; "—" is zero), row by row. Columns: base, section A,
+    // payload; angular then linear. Each follows from eqs. 3, 5, 7, 8, 9 by d/d(speed) of the
+    // coordinate: e.g. theta-dot enters v^A = [u-dot - v theta-dot] r1 + [v-dot + x theta-dot]
+    // r2 + ..., so v_theta^A = -v r1 + x r2.
+    let z = ["0", "0", "0"];
+    let (r1, r2, r3, m_r2) = (
+        ["1", "0", "0"],
+        ["0", "1", "0"],
+        ["0", "0", "1"],
+        ["0", "-1", "0"],
+    );
+    let table: [(&str, [[&str; 3]; 6]); 12] = [
+        (
+            "theta",
+            [r3, r3, r3, z, ["-v", "x", "0"], ["-v@L", "L", "0"]],
+        ),
+        ("d", [z, z, z, r3, r3, r3]),
+        ("v", [z, z, z, z, r2, z]),
+        ("v'", [z, r3, z, z, z, z]),
+        ("w", [z, z, z, z, r3, z]),
+        ("w'", [z, m_r2, z, z, z, z]),
+        ("u", [z, z, z, z, r1, z]),
+        ("v@L", [z, z, z, z, z, r2]),
+        ("v'@L", [z, z, r3, z, z, z]),
+        ("w@L", [z, z, z, z, z, r3]),
+        ("w'@L", [z, z, m_r2, z, z, z]),
+        ("u@L", [z, z, z, z, z, r1]),
+    ];
+    let bodies = ["base", "link", "payload"];
+    for (coord, row) in &table {
+        for (col, entry) in row.iter().enumerate() {
+            let (body, angular) = (bodies[col % 3], col < 3);
+            let (value, frame) = derived_partial(coord, body, angular);
+            let what = format!(
+                "Table 4, {coord}: {body}.{}",
+                if angular { "omega" } else { "v" }
+            );
+            if *entry != z {
+                assert_eq!(frame, "r", "{what}");
+            }
+            assert_vec(&what, value, *entry);
+        }
+    }
+    // The derived table is the printed one at the spec's depth for partial velocities:
+    // terms two orders below an entry's leading term are dropped. The exact partials
+    // differ only in the w' and w'_L rows (E21): the section's -j2 = sin(v') r1 - cos(v') r2,
+    // whose sin(v') (order 2) that depth drops; the payload's is -j2@L exactly.
+    let pr = Pruner::new(&dv.model);
+    assert_eq!(pr.threshold(&TargetIR::Partials), Some(2));
+    assert_vec(
+        "exact link.omega for w'",
+        &exact_partial("w'", "link", true),
+        ["sin(v')", "-cos(v')", "0"],
+    );
+    let rot = rotation_expr("");
+    assert_vec(
+        "exact link.omega for w', in j",
+        &mat_vec(&transpose(&rot), &exact_partial("w'", "link", true)),
+        ["0", "-1", "0"],
+    );
+    assert_vec(
+        "exact payload.omega for w'@L, in j@L",
+        &exact_partial("w'@L", "payload", true),
+        ["0", "-1", "0"],
+    );
+    // Used literally, -r2 instead of -j2@L would bring into eq. 42 the r2 component of the
+    // couple on the payload beyond -M_y. That couple is the beam's reaction at L, -(M_y j2 +
+    // M_z j3) with fig. 5's M_y = -EI_y w'', M_z = EI_z v'': the sign eqs. 40 and 42 need
+    // with their partials r3 and -r2. The extra terms are of order eps^3, above the w'_L
+    // equation's cutoff, and eq. 42 (above, exact) does not have them. So the engine keeps
+    // the exact partials in the equations and checks the table only to its depth.
+    let rot_l = rotation_expr("@L");
+    let minus_r2_in_j = mat_vec(&transpose(&rot_l), &hand3(["0", "-1", "0"]));
+    let couple = hand3(["0", "E*Iy*w''@L", "-E*Iz*v''@L"]);
+    let exact = exact_partial("w'@L", "payload", true);
+    assert_same(
+        dv,
+        "eq. 42 from the exact partial",
+        &dot(&exact, &couple),
+        "-E*Iy*w''@L",
+    );
+    let extra = dot(&minus_r2_in_j, &couple).sub(&dot(&exact, &couple));
+    let e = eq("w'@L");
+    let cutoff = e.leading + e.drop.expect("the w'_L equation is pruned");
+    let kept = pr
+        .expand_small(&extra, cutoff)
+        .filter(|m, _| dv.model.monomial_order(m) < cutoff);
+    assert_same(
+        dv,
+        "what Table 4's -r2 would add to eq. 42",
+        &kept,
+        "1/2*E*Iy*(v'@L)^2*w''@L - E*Iz*v'@L*w'@L*v''@L",
+    );
+    assert!(kept.terms.keys().all(|m| dv.model.monomial_order(m) == 3));
+    assert_eq!(cutoff, 4);
+    // The table's note, u neglected w.r.t. x: the spec's `neglect u in kinematics` removes
+    // u theta-dot from the r2 velocity of the section and of the payload (and their
+    // accelerations), so v_theta = -v r1 + x r2 and -v_L r1 + L r2 as printed.
+    for (piece, term) in [
+        ("v^link[2]", "u*dot(theta)"),
+        ("v^payload[2]", "u@L*dot(theta)"),
+    ] {
+        let term = hand(dv, term);
+        let dropped: Vec<&Expr> = dv
+            .audit
+            .dropped
+            .iter()
+            .filter(|d| d.stage == "kinematics" && d.piece == piece)
+            .map(|d| &d.term)
+            .collect();
+        assert!(
+            dropped.contains(&&term),
+            "{piece}: u theta-dot dropped by `neglect u in kinematics`, found {dropped:?}"
+        );
+    }
+    // The relation after the table: v_theta^A = -v v_u^A + x v_v^A.
+    let (vt, _) = derived_partial("theta", "link", false);
+    let (vu, _) = derived_partial("u", "link", false);
+    let (vv, _) = derived_partial("v", "link", false);
+    let (v, x) = (hand(dv, "v"), hand(dv, "x"));
+    for i in 0..3 {
+        assert_eq!(vt[i], vu[i].mul(&v).neg().add(&vv[i].mul(&x)), "r{}", i + 1);
+    }
+}
+
+// ---------------------------------------------------- the report's orders (issue 25 item 5)
+
+/// Every force, elimination and equation of `model-gen equations` is followed by a table of
+/// its terms with their orders, and the orders are Table 2's: checked by hand for eq. 19.
+#[test]
+fn the_report_gives_every_term_its_order() {
+    let report = model_gen::reduction::report::markdown(arm());
+    let start = report.find("## 3.").expect("section 3");
+    let end = report.find("## 9.").expect("section 9");
+    let body = &report[start..end];
+    let parts: Vec<&str> = body.split("$$\n").collect();
+    let mut shown = 0;
+    for (display, after) in parts.iter().zip(&parts[1..]).skip(1).step_by(2) {
+        let lhs = display.split(" = ").next().unwrap_or_default();
+        // Zero needs no table; u(x) in terms of V_x is a definition, not a pruned result.
+        if display.trim_end().ends_with("= 0") || lhs == "u(x)" {
+            continue;
+        }
+        let table = after.trim_start();
+        assert!(
+            table.starts_with("| term | order | effects |")
+                || table.starts_with("| component | term | order |"),
+            "no order table under `{}`",
+            display.trim()
+        );
+        shown += 1;
+    }
+    // Kinematics: omega, v, a of three bodies and a^dm of the link; forces: 12 inertia
+    // forces less the 2 zeros (eqs. 20, 22), 3 + 3 body pieces of the theta and d forces,
+    // 12 active totals less 2 zeros (eqs. 35, 37); V_x', V_x(L), V_x(x); the 10 equations
+    // of the model less the two zero ones of v' and w'.
+    assert_eq!(shown, 10 + 10 + 6 + 10 + 3 + 8);
+    // The eps^3 term eq. 5 drops is in the link's omega, with its order.
+    let link = &body[body.find("**link**").expect("the link's kinematics")..];
+    let row = link
+        .lines()
+        .find(|l| l.starts_with("| $\\mathbf{r}_1$ |") && l.contains("v' \\dot{w}'"))
+        .expect("the link's omega_1 term");
+    assert!(row.ends_with("| $\\epsilon^{3}$ |"), "{row}");
+    // Eq. 19 with Table 2 (rho 1, x 0, v 1, a time derivative -1): rho x theta-ddot is
+    // eps^-1, rho theta-dot^2 v and rho v-ddot eps^0.
+    let v = body
+        .split("dF^*_{v} = ")
+        .nth(1)
+        .expect("eq. 19 in section 5");
+    let table: Vec<&str> = v
+        .lines()
+        .skip_while(|l| !l.starts_with("| term"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .collect();
+    let orders: Vec<&str> = table
+        .iter()
+        .map(|l| l.split('|').nth(2).unwrap_or_default().trim())
+        .collect();
+    assert_eq!(
+        orders,
+        ["$\\epsilon^{-1}$", "$\\epsilon^{0}$", "$\\epsilon^{0}$"],
+        "{table:?}"
     );
 }

@@ -1103,9 +1103,8 @@ fn the_report_gives_every_term_its_order() {
     let parts: Vec<&str> = body.split("$$\n").collect();
     let mut shown = 0;
     for (display, after) in parts.iter().zip(&parts[1..]).skip(1).step_by(2) {
-        let lhs = display.split(" = ").next().unwrap_or_default();
-        // Zero needs no table; u(x) in terms of V_x is a definition, not a pruned result.
-        if display.trim_end().ends_with("= 0") || lhs == "u(x)" {
+        // Zero needs no table.
+        if display.trim_end().ends_with("= 0") {
             continue;
         }
         let table = after.trim_start();
@@ -1119,9 +1118,9 @@ fn the_report_gives_every_term_its_order() {
     }
     // Kinematics: omega, v, a of three bodies and a^dm of the link; forces: 12 inertia
     // forces less the 2 zeros (eqs. 20, 22), 3 + 3 body pieces of the theta and d forces,
-    // 12 active totals less 2 zeros (eqs. 35, 37); V_x', V_x(L), V_x(x); the 10 equations
-    // of the model less the two zero ones of v' and w'.
-    assert_eq!(shown, 10 + 10 + 6 + 10 + 3 + 8);
+    // 12 active totals less 2 zeros (eqs. 35, 37); V_x', V_x(L), V_x(x) and u(x); the 10
+    // equations of the model less the two zero ones of v' and w'.
+    assert_eq!(shown, 10 + 10 + 6 + 10 + 4 + 8);
     // The eps^3 term eq. 5 drops is in the link's omega, with its order.
     let link = &body[body.find("**link**").expect("the link's kinematics")..];
     let row = link
@@ -1129,6 +1128,21 @@ fn the_report_gives_every_term_its_order() {
         .find(|l| l.starts_with("| $\\mathbf{r}_1$ |") && l.contains("v' \\dot{w}'"))
         .expect("the link's omega_1 term");
     assert!(row.ends_with("| $\\epsilon^{3}$ |"), "{row}");
+    // u(x) from u' = V_x/(EA), integrated: E^-1 (10), A^-1 (-4), V_x (-1) and the integral
+    // over x at its integrand's order give eps^5, one above u's eps^4: Table 2 raises the
+    // order by one per space derivative but has no rule for an integral (E22).
+    let u = body.split("\nu(x) = ").nth(1).expect("u(x) in section 7");
+    let rows: Vec<&str> = u
+        .lines()
+        .skip_while(|l| !l.starts_with("| term"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .collect();
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    assert!(
+        rows.iter().all(|l| l.contains("| $\\epsilon^{5}$ |")),
+        "{rows:?}"
+    );
     // Eq. 19 with Table 2 (rho 1, x 0, v 1, a time derivative -1): rho x theta-ddot is
     // eps^-1, rho theta-dot^2 v and rho v-ddot eps^0.
     let v = body

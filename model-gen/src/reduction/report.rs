@@ -300,6 +300,7 @@ fn eliminations(o: &mut String, dv: &Derivation) {
             display(o, &format!("{u}(x)"), &expr_latex(m, &el.unknown_expr));
             term_table(o, m, &el.unknown_expr, None);
             display(o, &format!("{f}(x)"), &expr_latex(m, &el.field_expr));
+            orders(o, m, &el.field_expr, None);
         }
     }
 }

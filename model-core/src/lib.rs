@@ -8,4 +8,5 @@ pub mod catalog;
 pub mod modal;
 pub mod model;
 pub mod modes;
+pub mod products;
 pub mod terms;

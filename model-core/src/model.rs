@@ -547,6 +547,14 @@ pub trait Model: Send + Sync {
     fn field_gyrations(&self) -> Vec<f64> {
         Vec::new()
     }
+
+    /// The products of coordinates (state indices, repeated for powers) whose D^alpha the
+    /// forces read after the coordinates' own: `frac[dim + k]` is D^alpha of product k,
+    /// and `frac` and the columns of df/dfrac are `dim + frac_products().len()` long.
+    /// Empty (the default) when the damping is of single field derivatives.
+    fn frac_products(&self) -> Vec<Vec<usize>> {
+        Vec::new()
+    }
 }
 
 /// Kinetic energy u^T M u / 2 (M from [`Model::mass`]); `m` is a `dim x dim` scratch.

@@ -265,9 +265,13 @@ impl InterpretedModel {
             lay.kinds = self.lay.kinds.clone();
             let tables = try_modal_tables(&lay, &self.params, &lengths, self.basis)
                 .map_err(|e| e.to_string())?;
+            // As the compiled model: a dropped product's D^alpha is not monitored.
             let Some(row) = lay.terms.first().map(|t| t.row) else {
                 continue;
             };
+            if !lay.products.is_empty() {
+                continue;
+            }
             let start = lay.row_offset(row);
             let count = match row {
                 model_gen::codegen::discretize::Row::Field(f) => {
@@ -314,6 +318,8 @@ impl Model for InterpretedModel {
             frac,
             effects,
         } = *at;
+        // The interpreter indexes frac's product entries directly: refuse a short one.
+        model_runtime::model::check_len("frac", frac.len(), self.lay.frac_len())?;
         let r = interpret_forces(
             &self.lay,
             &self.params,
@@ -373,6 +379,7 @@ impl Model for InterpretedModel {
         ratios: &mut [f64],
     ) -> Result<(), ModelError> {
         model_runtime::model::check_len("pruned ratios", ratios.len(), self.pruned.len())?;
+        model_runtime::model::check_len("frac", at.frac.len(), self.lay.frac_len())?;
         let state = State {
             q: at.q,
             u: at.u,
@@ -418,5 +425,9 @@ impl Model for InterpretedModel {
     fn field_gyrations(&self) -> Vec<f64> {
         let lengths = self.desc.field_length_values(&self.params);
         field_gyrations(&self.lay, &self.params, &lengths)
+    }
+
+    fn frac_products(&self) -> Vec<Vec<usize>> {
+        self.lay.products.clone()
     }
 }

@@ -315,6 +315,7 @@ pub fn rhs_cost(model: &dyn Model, q: &[f64], u: &[f64], min_s: f64) -> Result<f
     let all = desc.all_effects();
     let inputs = vec![0.0; desc.inputs.len()];
     let (mut m, mut f) = (vec![0.0; n * n], vec![0.0; n]);
+    let frac = model_runtime::products::FracProducts::of(model).kelvin_voigt(q, u);
     let start = Instant::now();
     let mut calls = 0u64;
     while calls < 3 || start.elapsed().as_secs_f64() < min_s {
@@ -327,7 +328,7 @@ pub fn rhs_cost(model: &dyn Model, q: &[f64], u: &[f64], min_s: f64) -> Result<f
                         q,
                         u,
                         inputs: &inputs,
-                        frac: u,
+                        frac: &frac,
                         effects: all,
                     },
                     &mut f,

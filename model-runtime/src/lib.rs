@@ -17,4 +17,4 @@ pub mod sweep;
 
 // The interface the generated models compile against lives in model-core (so the models
 // do not depend on the driver); its paths stay available here.
-pub use model_core::{modal, model, modes, terms};
+pub use model_core::{modal, model, modes, products, terms};

@@ -365,7 +365,9 @@ struct Eval<'a> {
     t: f64,
     effects: u64,
     fractional: FractionalArgument,
+    /// D^α = 0 of the coordinates and of the model's products.
     zeros: Vec<f64>,
+    products: crate::products::FracProducts,
 }
 
 impl Eval<'_> {
@@ -378,8 +380,8 @@ impl Eval<'_> {
         f: &mut [f64],
     ) -> Result<(), LinearizeError> {
         let frac = match self.fractional {
-            FractionalArgument::Zero => &self.zeros[..],
-            FractionalArgument::Velocity => u,
+            FractionalArgument::Zero => self.zeros.clone(),
+            FractionalArgument::Velocity => self.products.kelvin_voigt(q, u),
         };
         self.model.forces(
             &crate::model::Point {
@@ -387,7 +389,7 @@ impl Eval<'_> {
                 q,
                 u,
                 inputs,
-                frac,
+                frac: &frac,
                 effects: self.effects,
             },
             f,
@@ -437,10 +439,11 @@ fn jacobians(
     if opts.jacobians == JacobianMethod::Auto {
         let mut dq = vec![0.0; n * n];
         let mut du = vec![0.0; n * n];
-        let mut dfr = vec![0.0; n * n];
+        let nfrac = ev.zeros.len();
+        let mut dfr = vec![0.0; n * nfrac];
         let frac: Vec<f64> = match opts.fractional {
             FractionalArgument::Zero => ev.zeros.clone(),
-            FractionalArgument::Velocity => u.to_vec(),
+            FractionalArgument::Velocity => ev.products.kelvin_voigt(q, u),
         };
         if let Some(r) = ev.model.force_jacobians(
             &crate::model::Point {
@@ -461,12 +464,19 @@ fn jacobians(
             check_finite_output("analytic df/dq", "q", &dq)?;
             check_finite_output("analytic df/du", "u", &du)?;
             check_finite_output("analytic df/dfrac", "frac", &dfr)?;
-            let dfdq = DMatrix::from_row_slice(n, n, &dq);
-            let mut dfdu = DMatrix::from_row_slice(n, n, &du);
             if opts.fractional == FractionalArgument::Velocity {
-                // Kelvin-Voigt: frac = u, so df/du gains df/dfrac.
-                dfdu += DMatrix::from_row_slice(n, n, &dfr);
+                // Kelvin-Voigt: frac = (u, ds/dt), so df/du gains df/dfrac (through
+                // ds/dq for the products, which also add ∂(ds/dt)/∂q to df/dq).
+                for i in 0..n {
+                    for j in 0..n {
+                        du[i * n + j] += dfr[i * nfrac + j];
+                    }
+                }
+                ev.products
+                    .compose_kelvin_voigt(&dfr, q, u, &mut dq, &mut du);
             }
+            let dfdq = DMatrix::from_row_slice(n, n, &dq);
+            let dfdu = DMatrix::from_row_slice(n, n, &du);
             return Ok((dfdq, dfdu, JacobianSource::Analytic));
         }
     }
@@ -744,7 +754,8 @@ pub fn linearize(
         t: op.t,
         effects: op.effects,
         fractional: opts.fractional,
-        zeros: vec![0.0; n],
+        zeros: vec![0.0; crate::products::frac_len(model)],
+        products: crate::products::FracProducts::of(model),
     };
     let mut q = op.q.clone();
     let u = op.u.clone();

@@ -273,6 +273,7 @@ pub fn effect_needs(lay: &Layout) -> Vec<Vec<Sym>> {
                 TimeFactor::Mode { field, .. } | TimeFactor::Frac { field, .. } => {
                     s.insert(*field);
                 }
+                TimeFactor::FracProduct(v) => s.extend(v.iter().map(|x| x.1)),
                 TimeFactor::Coord { sym, .. } => {
                     s.insert(*sym);
                 }

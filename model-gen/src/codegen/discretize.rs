@@ -52,6 +52,9 @@ pub enum TimeFactor {
         slot: u8,
         field: Sym,
     },
+    /// D^alpha of the product of modal coordinates (slot, field), sorted by field then
+    /// slot: a signal the model publishes (`Model::frac_products`) for the runtime to keep.
+    FracProduct(Vec<(u8, Sym)>),
     Coord {
         sym: Sym,
         dt: u8,
@@ -168,24 +171,30 @@ fn shape_of(
         for _ in 0..(*p).max(0) {
             match a {
                 Atom::Var(_) => out.push(Shape::Power(1)),
-                Atom::Field { sym, dt, dx, at: Point::Var } => {
+                Atom::Field {
+                    sym,
+                    dt,
+                    dx,
+                    at: Point::Var,
+                } => {
                     let s = b.slot()?;
-                    b.time.push(TimeFactor::Mode { slot: s, field: *sym, dt: *dt });
-                    out.push(Shape::Mode { slot: s, field: *sym, dx: *dx });
+                    b.time.push(TimeFactor::Mode {
+                        slot: s,
+                        field: *sym,
+                        dt: *dt,
+                    });
+                    out.push(Shape::Mode {
+                        slot: s,
+                        field: *sym,
+                        dx: *dx,
+                    });
                 }
                 Atom::Outboard(inner) => {
                     let mut v = Vec::new();
                     shape_of(model, b, &inner.f, d, &mut v)?;
                     out.push(Shape::Outboard(normalize_shapes(v)));
                 }
-                Atom::Frac { arg, .. } => match arg.0.as_slice() {
-                    [(Atom::Field { sym, dt: 0, dx, at: Point::Var }, 1)] => {
-                        let s = b.slot()?;
-                        b.time.push(TimeFactor::Frac { slot: s, field: *sym });
-                        out.push(Shape::Mode { slot: s, field: *sym, dx: *dx });
-                    }
-                    _ => return Err(err(format!("a fractional derivative of `{}` cannot be discretized: only D^alpha of one field derivative", crate::print::spec::monomial_text(model, arg)))),
-                },
+                Atom::Frac { arg, .. } => frac_factors(model, b, arg, Some(out))?,
                 other => {
                     return Err(err(format!(
                         "`{}` cannot stand inside an integral over the domain",
@@ -196,6 +205,67 @@ fn shape_of(
         }
     }
     Ok(())
+}
+
+/// D^alpha of a product of field values (`arg`): each factor gets a slot, its shape goes
+/// pointwise into `out` (at x) or into a tip table (at L). One factor is the modal
+/// coordinate's own D^alpha (`Frac`); more are one signal per product of coordinates.
+fn frac_factors(
+    model: &Model,
+    b: &mut Builder,
+    arg: &Monomial,
+    mut out: Option<&mut Vec<Shape>>,
+) -> Result<(), Diagnostic> {
+    let refuse = || {
+        err(format!(
+            "a fractional derivative of `{}` cannot be discretized",
+            crate::print::spec::monomial_text(model, arg)
+        ))
+        .help("D^alpha applies to products of field values and their space derivatives (w''*phi, v''*w'), not to rates, coordinates, inputs or negative powers")
+    };
+    let mut factors = Vec::new();
+    for (a, p) in &arg.0 {
+        let Atom::Field { sym, dt: 0, dx, at } = a else {
+            return Err(refuse());
+        };
+        if *p < 1 {
+            return Err(refuse());
+        }
+        for _ in 0..*p {
+            let s = b.slot()?;
+            match (at, out.as_deref_mut()) {
+                (Point::Var, Some(o)) => o.push(Shape::Mode {
+                    slot: s,
+                    field: *sym,
+                    dx: *dx,
+                }),
+                (Point::Hi, _) => b.table.push(TableFactor::Tip {
+                    slot: s,
+                    field: *sym,
+                    dx: *dx,
+                }),
+                _ => return Err(refuse()),
+            }
+            factors.push((s, *sym));
+        }
+    }
+    match factors.as_slice() {
+        [] => return Err(refuse()),
+        [(slot, field)] => b.time.push(TimeFactor::Frac {
+            slot: *slot,
+            field: *field,
+        }),
+        _ => b
+            .time
+            .push(TimeFactor::FracProduct(sorted_product(factors))),
+    }
+    Ok(())
+}
+
+/// A product's factors in canonical order: by field, then slot.
+fn sorted_product(mut v: Vec<(u8, Sym)>) -> Vec<(u8, Sym)> {
+    v.sort_by_key(|&(s, f)| (f, s));
+    v
 }
 
 /// Merge powers of x and sort: the canonical product.
@@ -278,11 +348,9 @@ fn convert(model: &Model, m: &Monomial, test: Option<(Sym, Test)>) -> Result<Bui
                     b.table.push(TableFactor::Tip { slot: s, field: *sym, dx: *dx });
                 }
             }
-            Atom::Frac { arg, .. } if matches!(arg.0.as_slice(), [(Atom::Field { at: Point::Hi, dt: 0, .. }, 1)]) => {
-                if let [(Atom::Field { sym, dx, .. }, 1)] = arg.0.as_slice() {
-                    let s = b.slot()?;
-                    b.time.push(TimeFactor::Frac { slot: s, field: *sym });
-                    b.table.push(TableFactor::Tip { slot: s, field: *sym, dx: *dx });
+            Atom::Frac { arg, .. } if !arg.0.iter().any(|(x, _)| matches!(x, Atom::Field { at: Point::Var, .. })) => {
+                for _ in 0..*p {
+                    frac_factors(model, &mut b, arg, None)?;
                 }
             }
             Atom::Integral(inner) => {
@@ -343,6 +411,9 @@ fn relabel(t: &ModalTerm, map: &[u8]) -> ModalTerm {
                 slot: map[*slot as usize],
                 field: *field,
             },
+            TimeFactor::FracProduct(v) => TimeFactor::FracProduct(sorted_product(
+                v.iter().map(|(s, f)| (map[*s as usize], *f)).collect(),
+            )),
             o => o.clone(),
         })
         .collect();
@@ -907,7 +978,12 @@ fn symmetrize_mass(model: &Model, mm: &mut ModalModel) -> Result<(), Diagnostic>
 /// equation of its own left would reach the layout as a slot without a basis.
 fn with_modes(model: &Model, fields: &[Sym], b: Builder) -> Result<Builder, Diagnostic> {
     for f in &b.time {
-        if let TimeFactor::Mode { field, .. } | TimeFactor::Frac { field, .. } = f {
+        let held: Vec<Sym> = match f {
+            TimeFactor::Mode { field, .. } | TimeFactor::Frac { field, .. } => vec![*field],
+            TimeFactor::FracProduct(v) => v.iter().map(|x| x.1).collect(),
+            _ => Vec::new(),
+        };
+        for field in &held {
             if !fields.contains(field) {
                 let name = model.name(*field);
                 return Err(err(format!(
@@ -1013,6 +1089,13 @@ pub fn term_text(model: &Model, t: &ModalTerm, coef: &Expr) -> String {
             TimeFactor::Frac { slot: k, field } => {
                 format!("D(q_{}[{}])", model.name(*field), slot(k))
             }
+            TimeFactor::FracProduct(v) => format!(
+                "D({})",
+                v.iter()
+                    .map(|(k, field)| format!("q_{}[{}]", model.name(*field), slot(k)))
+                    .collect::<Vec<_>>()
+                    .join("*")
+            ),
             TimeFactor::Coord { sym, dt } => {
                 crate::print::spec::atom_text(model, &Atom::Coord { sym: *sym, dt: *dt })
             }

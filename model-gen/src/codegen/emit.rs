@@ -87,6 +87,7 @@ fn time_code(lay: &Layout, f: &TimeFactor, model: &Model) -> Result<(bool, Strin
                 format!("frac[{} + {}]", lay.fields[fi].1, slot_var(*slot)),
             )
         }
+        TimeFactor::FracProduct(v) => (true, format!("frac[{}]", product_column(lay, v)?)),
         TimeFactor::Coord { sym, dt } => {
             let o = lay
                 .coord_offset(*sym)
@@ -139,6 +140,32 @@ fn time_code(lay: &Layout, f: &TimeFactor, model: &Model) -> Result<(bool, Strin
             (false, format!("({s}).{f}()"))
         }
     })
+}
+
+/// The `frac` index a product factor reads inside its loops: the layout's number of the
+/// product of the modes the slots hold (a literal table, row-major over the factors),
+/// after the `dim` coordinates' own.
+fn product_column(
+    lay: &Layout,
+    v: &[(u8, crate::algebra::expr::Sym)],
+) -> Result<String, Diagnostic> {
+    let fields = lay
+        .product_fields(v)
+        .ok_or_else(|| err("a product refers to a field without modes"))?;
+    let map = lay
+        .product_index
+        .get(&fields)
+        .ok_or_else(|| err("a product the layout did not number"))?;
+    let mut index = String::new();
+    for ((slot, _), f) in v.iter().zip(&fields) {
+        index = if index.is_empty() {
+            slot_var(*slot)
+        } else {
+            format!("({index}) * {} + {}", lay.fields[*f].2, slot_var(*slot))
+        };
+    }
+    let entries: Vec<String> = map.iter().map(|k| (lay.dim + k).to_string()).collect();
+    Ok(format!("[{}][{index}]", entries.join(", ")))
 }
 
 /// The name of the no-op macro that labels each term's block with where it comes from
@@ -289,6 +316,7 @@ fn jacobian_code(
     };
     for (pos, f) in t.time.iter().enumerate() {
         let (target, col) = match f {
+            TimeFactor::FracProduct(v) => ("dfdfrac", product_column(lay, v)?),
             TimeFactor::Frac { slot, field } => {
                 let fi = lay
                     .field_index(*field)
@@ -342,9 +370,14 @@ fn jacobian_code(
                 factors.push(time_code(lay, g, model)?.1);
             }
         }
+        // df/dfrac is dim x frac_len (frac_len = dim without products).
+        let stride = if target == "dfdfrac" {
+            lay.frac_len()
+        } else {
+            lay.dim
+        };
         let body = format!(
-            "{target}[({row}) * {} + {col}] += {};",
-            lay.dim,
+            "{target}[({row}) * {stride} + {col}] += {};",
             factors.join(" * ")
         );
         let _ = writeln!(s, "{{\n{}}}", slot_loops(lay, t, 0, &body));
@@ -1115,10 +1148,10 @@ impl {name} {{
     }
 
     fn forces_part(&self) -> Part {
-        let dim = self.lay.dim;
+        let (dim, nfrac) = (self.lay.dim, self.lay.frac_len());
         self.part(
             "forces",
-            &format!("t: f64, q: &[f64; {dim}], u: &[f64; {dim}], inputs: &[f64], frac: &[f64; {dim}], on: u64"),
+            &format!("t: f64, q: &[f64; {dim}], u: &[f64; {dim}], inputs: &[f64], frac: &[f64; {nfrac}], on: u64"),
             &format!("f: &mut [f64; {dim}]"),
             "t, q, u, inputs, frac, on, c, tb, f",
         )
@@ -1165,11 +1198,11 @@ impl {name} {{
         let checks = (|| {{
             {rt}::model::check_len("q", q.len(), {dim})?;
             {rt}::model::check_len("u", u.len(), {dim})?;
-            {rt}::model::check_len("frac", frac.len(), {dim})?;
+            {rt}::model::check_len("frac", frac.len(), {nfrac})?;
             {rt}::model::check_len("inputs", inputs.len(), {ninputs})?;
             {rt}::model::check_len("df/dq", dfdq.len(), {dim2})?;
             {rt}::model::check_len("df/du", dfdu.len(), {dim2})?;
-            {rt}::model::check_len("df/dfrac", dfdfrac.len(), {dim2})
+            {rt}::model::check_len("df/dfrac", dfdfrac.len(), {nfrac2})
         }})();
         if let Err(e) = checks {{
             return Some(Err(e));
@@ -1185,6 +1218,8 @@ impl {name} {{
 "#,
             dim = lay.dim,
             dim2 = lay.dim * lay.dim,
+            nfrac = lay.frac_len(),
+            nfrac2 = lay.dim * lay.frac_len(),
             ninputs = lay.inputs.len(),
             ncoef = lay.terms.len(),
             nflat = lay.flat_len(),
@@ -1317,12 +1352,12 @@ impl {name} {{
         let {rt}::model::Point {{ t, q, u, inputs, frac, effects: on }} = *at;
         {rt}::model::check_len("q", q.len(), {dim})?;
         {rt}::model::check_len("u", u.len(), {dim})?;
-        {rt}::model::check_len("frac", frac.len(), {dim})?;
+        {rt}::model::check_len("frac", frac.len(), {nfrac})?;
         {rt}::model::check_len("inputs", inputs.len(), {ninputs})?;
         {rt}::model::check_len("f", f.len(), {dim})?;
         let q: &[f64; {dim}] = {rt}::model::fixed("q", q)?;
         let u: &[f64; {dim}] = {rt}::model::fixed("u", u)?;
-        let frac: &[f64; {dim}] = {rt}::model::fixed("frac", frac)?;
+        let frac: &[f64; {nfrac}] = {rt}::model::fixed("frac", frac)?;
         let f: &mut [f64; {dim}] = {rt}::model::fixed_mut("f", f)?;
         {fixed}
         for x in f.iter_mut() {{
@@ -1333,8 +1368,34 @@ impl {name} {{
     }}
 "#,
             dim = lay.dim,
+            nfrac = lay.frac_len(),
             ninputs = lay.inputs.len(),
             fixed = self.fixed_arrays("&self.c", "&self.flat"),
+        )
+    }
+
+    /// `frac_products`, only for a model whose damping reads products (the others keep
+    /// the trait's empty default, and their code stays as it was).
+    fn frac_products_fn(&self) -> String {
+        if self.lay.products.is_empty() {
+            return String::new();
+        }
+        let list: Vec<String> = self
+            .lay
+            .products
+            .iter()
+            .map(|p| {
+                let v: Vec<String> = p.iter().map(|i| i.to_string()).collect();
+                format!("vec![{}]", v.join(", "))
+            })
+            .collect();
+        format!(
+            "
+    fn frac_products(&self) -> Vec<Vec<usize>> {{
+        vec![{}]
+    }}
+",
+            list.join(", ")
         )
     }
 
@@ -1357,7 +1418,7 @@ impl {rt}::model::Model for {name} {{
 {pruned}
 {accessors}
 {mass}
-{forces}
+{forces}{products}
 }}
 "#,
             rt = self.rt,
@@ -1370,6 +1431,7 @@ impl {rt}::model::Model for {name} {{
             accessors = self.accessor_fns(),
             mass = self.mass_fn(mass),
             forces = self.forces_fn(forces),
+            products = self.frac_products_fn(),
         )
     }
 }
@@ -1394,6 +1456,7 @@ fn is_static_trigonometric(t: &LaidTerm) -> bool {
                     | TimeFactor::Coord { dt: 1.., .. }
                     | TimeFactor::Input { .. }
                     | TimeFactor::Frac { .. }
+                    | TimeFactor::FracProduct(_)
             )
         })
 }

@@ -155,6 +155,7 @@ fn eval_time(lay: &Layout, time: &[TimeFactor], model: &Model, idx: &[usize], at
                     .unwrap_or(0)
                     + idx[*slot as usize]]
             }
+            TimeFactor::FracProduct(v) => frac[lay.dim + product_of(lay, v, idx).unwrap_or(0)],
             TimeFactor::Coord { sym, dt } => {
                 let o = lay.coord_offset(*sym).unwrap_or(0);
                 if *dt == 0 {
@@ -187,6 +188,22 @@ fn eval_time(lay: &Layout, time: &[TimeFactor], model: &Model, idx: &[usize], at
     }
     let _ = model;
     v
+}
+
+/// The number of the product a `FracProduct` factor reads at mode indices `idx` (its
+/// entry in `Layout::products`).
+pub fn product_of(
+    lay: &Layout,
+    v: &[(u8, crate::algebra::expr::Sym)],
+    idx: &[usize],
+) -> Option<usize> {
+    let fields = lay.product_fields(v)?;
+    let map = lay.product_index.get(&fields)?;
+    let mut k = 0;
+    for ((slot, _), f) in v.iter().zip(&fields) {
+        k = k * lay.fields[*f].2 + idx[*slot as usize];
+    }
+    map.get(k).copied()
 }
 
 /// Per field, [density, tip mass, tip inertia] at parameter values `p` (layout order):

@@ -60,6 +60,13 @@ pub struct Layout {
     pub mass_forms: Vec<super::tip::MassForm>,
     /// Per field, the family of its admissible functions (`kind`).
     pub kinds: Vec<super::kind::FieldKind>,
+    /// The products of coordinates whose D^alpha the terms read (`FracProduct`), as
+    /// sorted state indices: `frac[dim + k]` is D^alpha of product k. Empty for models
+    /// whose damping is of single field derivatives.
+    pub products: Vec<Vec<usize>>,
+    /// Per product's fields (layout indices, in the factor order), the product index of
+    /// each mode tuple, row-major over the factors.
+    pub product_index: BTreeMap<Vec<usize>, Vec<usize>>,
 }
 
 pub(crate) fn err(msg: impl Into<String>) -> Diagnostic {
@@ -98,6 +105,16 @@ impl Layout {
 
     pub fn flat_len(&self) -> usize {
         (0..self.tables.len()).map(|j| self.table_len(j)).sum()
+    }
+
+    /// Length of `frac`: D^alpha of every coordinate, then of every product.
+    pub fn frac_len(&self) -> usize {
+        self.dim + self.products.len()
+    }
+
+    /// The layout fields of a product's factors.
+    pub fn product_fields(&self, v: &[(u8, Sym)]) -> Option<Vec<usize>> {
+        v.iter().map(|(_, f)| self.field_index(*f)).collect()
     }
 
     pub fn mass_is_constant(&self) -> bool {
@@ -180,6 +197,8 @@ fn layout_with(
             .map(|f| super::tip::mass_form(mm, *f))
             .collect(),
         kinds: mm.kinds.clone(),
+        products: Vec::new(),
+        product_index: BTreeMap::new(),
     };
     let mut table_ids: BTreeMap<TableSpec, usize> = BTreeMap::new();
     for eq in &mm.equations {
@@ -191,10 +210,16 @@ fn layout_with(
                 }
             }
             for tf in &t.time {
-                if let TimeFactor::Mode { slot, field, .. } | TimeFactor::Frac { slot, field } = tf
-                {
-                    slot_fields[*slot as usize] = lay
-                        .field_index(*field)
+                let held = match tf {
+                    TimeFactor::Mode { slot, field, .. } | TimeFactor::Frac { slot, field } => {
+                        vec![(*slot, *field)]
+                    }
+                    TimeFactor::FracProduct(v) => v.clone(),
+                    _ => Vec::new(),
+                };
+                for (slot, field) in held {
+                    slot_fields[slot as usize] = lay
+                        .field_index(field)
                         .ok_or_else(|| err("a term refers to a field without modes"))?;
                 }
             }
@@ -270,6 +295,7 @@ fn layout_with(
                             | TimeFactor::Coord { dt: 1.., .. }
                             | TimeFactor::Input { .. }
                             | TimeFactor::Frac { .. }
+                            | TimeFactor::FracProduct(_)
                     )
                 })
             {
@@ -293,6 +319,7 @@ fn layout_with(
             });
         }
     }
+    collect_products(&mut lay)?;
     // Tip values of every field, for outputs.
     for fi in 0..lay.fields.len() {
         let spec = TableSpec {
@@ -311,4 +338,55 @@ fn layout_with(
         lay.tip_tables.push(id);
     }
     Ok(lay)
+}
+
+/// Numbers every distinct product of coordinates the terms' `FracProduct` factors read, in
+/// the order the terms first meet them (deterministic), and each factor list's map from
+/// mode tuples to those numbers.
+fn collect_products(lay: &mut Layout) -> Result<(), Diagnostic> {
+    let mut ids: BTreeMap<Vec<usize>, usize> = BTreeMap::new();
+    let mut products = Vec::new();
+    let mut index = BTreeMap::new();
+    for t in &lay.terms {
+        for tf in &t.time {
+            let TimeFactor::FracProduct(v) = tf else {
+                continue;
+            };
+            let fields = lay
+                .product_fields(v)
+                .ok_or_else(|| err("a product refers to a field without modes"))?;
+            if index.contains_key(&fields) {
+                continue;
+            }
+            let counts: Vec<usize> = fields.iter().map(|f| lay.fields[*f].2).collect();
+            let total: usize = counts.iter().product();
+            let mut map = Vec::with_capacity(total);
+            let mut tuple = vec![0usize; counts.len()];
+            for _ in 0..total {
+                let mut states: Vec<usize> = fields
+                    .iter()
+                    .zip(&tuple)
+                    .map(|(f, j)| lay.fields[*f].1 + j)
+                    .collect();
+                states.sort_unstable();
+                let next = ids.len();
+                let id = *ids.entry(states.clone()).or_insert(next);
+                if id == next {
+                    products.push(states);
+                }
+                map.push(id);
+                for s in (0..tuple.len()).rev() {
+                    tuple[s] += 1;
+                    if tuple[s] < counts[s] {
+                        break;
+                    }
+                    tuple[s] = 0;
+                }
+            }
+            index.insert(fields, map);
+        }
+    }
+    lay.products = products;
+    lay.product_index = index;
+    Ok(())
 }

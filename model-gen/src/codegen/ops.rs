@@ -76,7 +76,9 @@ pub(crate) fn term_ops(lay: &Layout, t: &LaidTerm) -> Ops {
     let mut inner = 1u64; // the table entry
     for f in &t.time {
         match f {
-            TimeFactor::Mode { .. } | TimeFactor::Frac { .. } => inner += 1,
+            TimeFactor::Mode { .. } | TimeFactor::Frac { .. } | TimeFactor::FracProduct(_) => {
+                inner += 1
+            }
             _ => {
                 outer += 1;
                 ops += factor_ops(f);

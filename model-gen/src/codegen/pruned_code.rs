@@ -48,6 +48,8 @@ fn term_words(
                 [kind, field_at(*field)?, u64::from(*slot) + 1]
             }
             TimeFactor::Frac { slot, field } => [FRAC, field_at(*field)?, u64::from(*slot) + 1],
+            // The term tables spell one coordinate per factor, not a product's history.
+            TimeFactor::FracProduct(_) => return None,
             TimeFactor::Coord { sym, dt } => {
                 let kind = [Q, U, ACCEL].get(*dt as usize).copied()?;
                 [kind, lay.coord_offset(*sym)? as u64, 0]
@@ -137,7 +139,10 @@ pub(crate) fn pruned_functions(
                 }
             })
             .collect();
-        laid.push((part, pl, coefs, tables));
+        // A dropped product's D^alpha is no factor the term tables spell: not monitored.
+        if pl.products.is_empty() {
+            laid.push((part, pl, coefs, tables));
+        }
     }
     if laid.is_empty() {
         return String::new();
@@ -145,6 +150,13 @@ pub(crate) fn pruned_functions(
     let mut args = Vec::new();
     let mut kept = Vec::new();
     for (k, t) in lay.terms.iter().enumerate() {
+        // Nor a kept one's: left out of the kept sums, so the ratios can only err large.
+        if t.time
+            .iter()
+            .any(|f| matches!(f, TimeFactor::FracProduct(_)))
+        {
+            continue;
+        }
         match term_words(lay, t, k, lay.table_offset(t.table), &mut args) {
             Some(w) => kept.extend(w),
             None => return String::new(),

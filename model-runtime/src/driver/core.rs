@@ -20,7 +20,9 @@ pub(crate) struct Core<'a> {
     /// [`Core::solve_free`].
     pub a: Vec<f64>,
     pub inputs: Vec<f64>,
+    /// D^α of the coordinates, then of the model's products of coordinates.
     pub frac: Vec<f64>,
+    pub products: model_core::products::FracProducts,
     pub f: Vec<f64>,
     f_tmp: Vec<f64>,
     inputs_tmp: Vec<f64>,
@@ -51,7 +53,8 @@ impl<'a> Core<'a> {
             u: plan.u0.clone(),
             a: vec![0.0; n],
             inputs: vec![0.0; plan.inputs.len()],
-            frac: vec![0.0; n],
+            frac: vec![0.0; model_core::products::frac_len(model)],
+            products: model_core::products::FracProducts::of(model),
             f: vec![0.0; n],
             f_tmp: vec![0.0; n],
             inputs_tmp: vec![0.0; plan.inputs.len()],

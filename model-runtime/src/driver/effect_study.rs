@@ -220,6 +220,7 @@ fn time_forces<const K: usize>(
     let q: Vec<f64> = (0..n).map(|i| 0.01 * (1.0 + i as f64).sin()).collect();
     let u: Vec<f64> = (0..n).map(|i| 0.1 * (2.0 + i as f64).cos()).collect();
     let inputs = vec![0.1; model.description().inputs.len()];
+    let frac = crate::products::FracProducts::of(model).kelvin_voigt(&q, &u);
     let mut f = vec![0.0; n];
     let mut best = [f64::INFINITY; K];
     for _ in 0..BATCHES {
@@ -233,7 +234,7 @@ fn time_forces<const K: usize>(
                             q: std::hint::black_box(&q),
                             u: &u,
                             inputs: &inputs,
-                            frac: &u,
+                            frac: &frac,
                             effects: mask,
                         },
                         &mut f,

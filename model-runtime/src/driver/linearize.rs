@@ -91,7 +91,9 @@ pub fn linearize(model: &dyn Model, plan: &Plan, t: f64) -> Result<Linearization
     let fractional = match plan.damping {
         DampingLaw::Off => FractionalArgument::Zero,
         DampingLaw::KelvinVoigt => {
-            c.frac.copy_from_slice(&c.u);
+            let n = c.n;
+            c.frac[..n].copy_from_slice(&c.u);
+            c.products.rates(&c.q, &c.u, &mut c.frac[n..]);
             FractionalArgument::Velocity
         }
         DampingLaw::Fractional { alpha, .. } => {

@@ -313,8 +313,13 @@ pub fn run_model(
     let pre = preflight_hook(scene, model, &mut plan, options)?;
     let operator = match plan.damping {
         DampingLaw::Fractional { alpha, method } => {
-            let mut op = DampingDerivative::new(alpha, plan.modal.len(), method)?;
-            let x0: Vec<f64> = plan.modal.iter().map(|&i| plan.q0[i]).collect();
+            // One history per modal coordinate and per product of coordinates.
+            let products = crate::products::FracProducts::of(model);
+            let nm = plan.modal.len();
+            let mut op = DampingDerivative::new(alpha, nm + products.len(), method)?;
+            let mut x0: Vec<f64> = plan.modal.iter().map(|&i| plan.q0[i]).collect();
+            x0.resize(nm + products.len(), 0.0);
+            products.values(&plan.q0, &mut x0[nm..]);
             op.reset(0.0, &x0)?;
             Some(op)
         }
@@ -363,7 +368,9 @@ pub fn run_model(
         )]))
     })?;
     let csv = run_dir.timeseries(&header(&plan))?;
-    let trace = Rc::new(RefCell::new(FracTrace::new(plan.modal.len())));
+    let trace = Rc::new(RefCell::new(FracTrace::new(
+        plan.modal.len() + model.frac_products().len(),
+    )));
     let mut sys = ReducedSystem::new(model, &plan, operator, trace.clone());
     if options.progress {
         let explicit = plan.method.is_explicit().then(|| plan.method.name());

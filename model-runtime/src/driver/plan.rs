@@ -502,6 +502,7 @@ fn static_position(
     let n = q.len();
     let k = unknown.len();
     let zero = vec![0.0; n];
+    let zero_frac = vec![0.0; crate::products::frac_len(model)];
     let residual = |q: &[f64]| -> Result<Vec<f64>, String> {
         let mut f = vec![0.0; n];
         model
@@ -511,7 +512,7 @@ fn static_position(
                     q,
                     u: &zero,
                     inputs,
-                    frac: &zero,
+                    frac: &zero_frac,
                     effects,
                 },
                 &mut f,
@@ -520,14 +521,18 @@ fn static_position(
         Ok(unknown.iter().map(|&j| f[j]).collect())
     };
     let jacobian = |q: &[f64]| -> Result<nalgebra::DMatrix<f64>, String> {
-        let (mut dq, mut du, mut dfr) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+        let (mut dq, mut du, mut dfr) = (
+            vec![0.0; n * n],
+            vec![0.0; n * n],
+            vec![0.0; n * zero_frac.len()],
+        );
         match model.force_jacobians(
             &crate::model::Point {
                 t: 0.0,
                 q,
                 u: &zero,
                 inputs,
-                frac: &zero,
+                frac: &zero_frac,
                 effects,
             },
             crate::model::Jacobians {
@@ -551,7 +556,7 @@ fn static_position(
                                 q: &qp,
                                 u: &zero,
                                 inputs,
-                                frac: &zero,
+                                frac: &zero_frac,
                                 effects,
                             },
                             &mut fp,
@@ -564,7 +569,7 @@ fn static_position(
                                 q: &qm,
                                 u: &zero,
                                 inputs,
-                                frac: &zero,
+                                frac: &zero_frac,
                                 effects,
                             },
                             &mut fm,

@@ -150,7 +150,7 @@ impl<'a> Recorder<'a> {
             row: Vec::with_capacity(csv.columns()),
             csv,
             trace,
-            fm: vec![0.0; plan.modal.len()],
+            fm: vec![0.0; plan.modal.len() + model.frac_products().len()],
             keep_series,
             t: Vec::new(),
             odes: vec![Vec::new(); plan.odes.len()],
@@ -195,12 +195,18 @@ impl<'a> Recorder<'a> {
         c.eval_inputs(t);
         match plan.damping {
             DampingLaw::Off => {}
-            DampingLaw::KelvinVoigt => c.frac.copy_from_slice(&c.u),
+            DampingLaw::KelvinVoigt => {
+                let n = c.n;
+                c.frac[..n].copy_from_slice(&c.u);
+                c.products.rates(&c.q, &c.u, &mut c.frac[n..]);
+            }
             DampingLaw::Fractional { .. } => {
                 self.trace.borrow().at(t, &mut self.fm);
                 for (k, &i) in plan.modal.iter().enumerate() {
                     c.frac[i] = self.fm[k];
                 }
+                let (n, nm) = (c.n, plan.modal.len());
+                c.frac[n..].copy_from_slice(&self.fm[nm..]);
             }
         }
         c.forces(t)?;

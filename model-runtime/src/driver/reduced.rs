@@ -142,9 +142,12 @@ impl<'a> ReducedSystem<'a> {
         trace: Rc<RefCell<FracTrace>>,
     ) -> Self {
         let n = model.dim();
-        let nm = plan.modal.len();
+        let core = Core::new(model, plan);
+        // The operator's signals: the modal coordinates, then the products.
+        let nm = plan.modal.len() + core.products.len();
+        let nfrac = core.frac.len();
         ReducedSystem {
-            core: Core::new(model, plan),
+            core,
             nf: plan.n_free(),
             nc: plan.channels.len(),
             step_error: operator
@@ -160,7 +163,7 @@ impl<'a> ReducedSystem<'a> {
             dm: vec![0.0; nm],
             jq: vec![0.0; n * n],
             ju: vec![0.0; n * n],
-            jfr: vec![0.0; n * n],
+            jfr: vec![0.0; n * nfrac],
             pending: None,
             trace,
             progress: None,
@@ -187,16 +190,25 @@ impl<'a> ReducedSystem<'a> {
         })
     }
 
+    /// The operator's signals at the current q: modal coordinates, then products.
     fn modal_positions(&mut self) {
         for (x, &i) in self.xm.iter_mut().zip(&self.core.plan.modal) {
             *x = self.core.q[i];
         }
+        let nm = self.core.plan.modal.len();
+        let c = &self.core;
+        c.products.values(&c.q, &mut self.xm[nm..]);
     }
 
     fn eval_frac(&mut self, t: f64) -> Result<(), SystemError> {
         match self.core.plan.damping {
             DampingLaw::Off => {}
-            DampingLaw::KelvinVoigt => self.core.frac.copy_from_slice(&self.core.u),
+            DampingLaw::KelvinVoigt => {
+                let c = &mut self.core;
+                let n = c.n;
+                c.frac[..n].copy_from_slice(&c.u);
+                c.products.rates(&c.q, &c.u, &mut c.frac[n..]);
+            }
             DampingLaw::Fractional { .. } => {
                 self.modal_positions();
                 if let Some(op) = &self.operator {
@@ -208,6 +220,8 @@ impl<'a> ReducedSystem<'a> {
                 for (k, &i) in self.core.plan.modal.iter().enumerate() {
                     self.core.frac[i] = self.dm[k];
                 }
+                let (n, nm) = (self.core.n, self.core.plan.modal.len());
+                self.core.frac[n..].copy_from_slice(&self.dm[nm..]);
             }
         }
         Ok(())
@@ -283,7 +297,8 @@ impl SecondOrderSystem for ReducedSystem<'_> {
 
     /// ∂f/∂q and ∂f/∂q̇ of the unknowns' rows from the model's analytic Jacobians, with
     /// ∂f/∂(D^α q) composed with the damping law: Kelvin–Voigt adds it to ∂f/∂q̇, a
-    /// fractional operator adds it times its diagonal weight w(t) to ∂f/∂q. The
+    /// fractional operator adds it times its diagonal weight w(t) to ∂f/∂q. Columns of
+    /// products of coordinates go through ∂s/∂q (and, for α = 1, ∂ṡ/∂q): exact. The
     /// configuration dependence of M_fh q̈_h and the channel rows are left out (they
     /// only feed Newton iterations).
     fn force_jacobians(
@@ -317,12 +332,22 @@ impl SecondOrderSystem for ReducedSystem<'_> {
             return Some(Err(model_error(e)));
         }
         let n = c.n;
+        // df/dfrac is n x (n + products): row stride `nfrac`.
+        let nfrac = c.frac.len();
         match c.plan.damping {
             DampingLaw::Off => {}
             DampingLaw::KelvinVoigt => {
-                for (a, b) in self.ju.iter_mut().zip(&self.jfr) {
-                    *a += b;
+                for (a, b) in self
+                    .ju
+                    .chunks_exact_mut(n)
+                    .zip(self.jfr.chunks_exact(nfrac))
+                {
+                    for (x, y) in a.iter_mut().zip(b) {
+                        *x += y;
+                    }
                 }
+                c.products
+                    .compose_kelvin_voigt(&self.jfr, &c.q, &c.u, &mut self.jq, &mut self.ju);
             }
             DampingLaw::Fractional { .. } => {
                 let w = match self.operator.as_ref().map(|op| op.weights(t)) {
@@ -334,9 +359,11 @@ impl SecondOrderSystem for ReducedSystem<'_> {
                 };
                 for i in 0..n {
                     for &j in &c.plan.modal {
-                        self.jq[i * n + j] += w * self.jfr[i * n + j];
+                        self.jq[i * n + j] += w * self.jfr[i * nfrac + j];
                     }
                 }
+                c.products
+                    .compose_fractional(&self.jfr, &c.q, w, &mut self.jq);
             }
         }
         dfdq.fill(0.0);

@@ -10,6 +10,7 @@ mod bad_scenes;
 mod driver;
 mod effects;
 mod every_model;
+mod frac_products;
 mod fractional_arm;
 mod fuzz_targets;
 mod hard_cases;

@@ -9,6 +9,7 @@
 mod build_layout;
 mod foreshortening;
 mod foreshortening_spinup;
+mod frac_products;
 mod frequencies;
 mod generated_vs_interpreted;
 mod hard_gaps;

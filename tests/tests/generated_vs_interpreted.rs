@@ -64,7 +64,11 @@ fn check_spec<M: Model>(
         let n = m.dim();
         let q: Vec<f64> = (0..n).map(|_| 0.05 * rng.uniform()).collect();
         let u: Vec<f64> = (0..n).map(|_| 2.0 * rng.uniform()).collect();
-        let frac: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();
+        // D^alpha of the coordinates, then of the products of coordinates (torsion arm).
+        let nfrac = model_runtime::products::frac_len(&m);
+        assert_eq!(nfrac, lay.frac_len(), "the products the model publishes");
+        assert_eq!(m.frac_products(), lay.products);
+        let frac: Vec<f64> = (0..nfrac).map(|_| rng.uniform()).collect();
         let inputs: Vec<f64> = desc.inputs.iter().map(|_| rng.uniform()).collect();
         let on = if case % 2 == 0 {
             desc.all_effects()
@@ -183,10 +187,11 @@ fn jacobians_match_differences(m: &dyn Model, h: f64, tol: f64) {
     let mut rng = Rng(7);
     let q: Vec<f64> = (0..n).map(|_| 0.05 * rng.uniform()).collect();
     let u: Vec<f64> = (0..n).map(|_| 2.0 * rng.uniform()).collect();
-    let frac: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();
+    let nfrac = model_runtime::products::frac_len(m);
+    let frac: Vec<f64> = (0..nfrac).map(|_| rng.uniform()).collect();
     let inputs: Vec<f64> = d.inputs.iter().map(|_| rng.uniform()).collect();
     let on = d.all_effects();
-    let (mut jq, mut ju, mut jf) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+    let (mut jq, mut ju, mut jf) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * nfrac]);
     m.force_jacobians(
         &model_runtime::model::Point {
             t: 0.0,
@@ -221,8 +226,9 @@ fn jacobians_match_differences(m: &dyn Model, h: f64, tol: f64) {
         f
     };
     let mut worst: f64 = 0.0;
-    for (which, jac) in [(0, &jq), (1, &ju), (2, &jf)] {
-        for j in 0..n {
+    // df/dfrac has a column per entry of frac (the products' after the coordinates').
+    for (which, jac, cols) in [(0, &jq, n), (1, &ju, n), (2, &jf, nfrac)] {
+        for j in 0..cols {
             let (mut a, mut b) = (
                 vec![q.clone(), u.clone(), frac.clone()],
                 vec![q.clone(), u.clone(), frac.clone()],
@@ -234,12 +240,12 @@ fn jacobians_match_differences(m: &dyn Model, h: f64, tol: f64) {
             for i in 0..n {
                 let fd = (fp[i] - fm[i]) / (2.0 * h);
                 let scale = jac.iter().fold(0.0_f64, |m, x| m.max(x.abs())).max(1e-12);
-                let e = (fd - jac[i * n + j]).abs() / scale;
+                let e = (fd - jac[i * cols + j]).abs() / scale;
                 worst = worst.max(e);
                 assert!(
                     e < tol,
                     "Jacobian {which} entry ({i},{j}): analytic {} vs differences {fd}",
-                    jac[i * n + j]
+                    jac[i * cols + j]
                 );
             }
         }

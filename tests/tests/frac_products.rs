@@ -12,6 +12,10 @@
 //!   stepper, with D^α of every coordinate and of every product s_k(q) = Π q_i taken by
 //!   the GL sum along the stepper's own history, Richardson-extrapolated over two grids;
 //! - the energy: E(0) − E(t) of that solution against the work of its damping forces.
+//!
+//! What is under D^α (which products, with which tables) is the generated code's: these
+//! tests check the runtime's histories, the driver and the composed Jacobians against it,
+//! not the engine's choice of strain (docs/fractional-damping.md says what that is).
 
 use model_runtime::driver::{self, RunOptions, RunStatus};
 use model_runtime::linearize::{linearize, FractionalArgument, LinearizeOptions, OperatingPoint};
@@ -559,6 +563,23 @@ fn the_product_histories_follow_the_grunwald_letnikov_solution() {
     let p = params(&[("kappa", KAPPA), ("alpha", ALPHA)]);
     let arm = Arm::new(&p);
     let a = 1e-2;
+    // The products by the fields of their factors (what the damping law's strains need).
+    let desc = arm.model.description();
+    let mut kinds = std::collections::BTreeMap::new();
+    for p in &arm.products {
+        let names: Vec<&str> = p
+            .iter()
+            .map(|&i| {
+                desc.coordinates
+                    .iter()
+                    .find(|c| (c.offset..c.offset + c.count).contains(&i))
+                    .expect("a coordinate")
+                    .name
+            })
+            .collect();
+        *kinds.entry(names.join("*")).or_insert(0) += 1;
+    }
+    println!("{} products: {kinds:?}", arm.products.len());
     let t0 = std::time::Instant::now();
     let (truth, grids) = reference(&arm, &arm, a);
     let change = distance(&arm, &grids[0], &grids[1]);

@@ -373,11 +373,12 @@ fn expand_names_the_term_of_every_block() {
             assert!(next.starts_with('{'), "label `{}` heads `{next}`", l.trim());
         }
     }
-    // Every mass and force term block (a `let k = c[..]` nest) is labelled.
-    let blocks = code.matches("let k = c[").count();
+    // Every mass and force term block (a `let k = c_..` nest, the coefficient's local
+    // named from its expression) is labelled.
+    let blocks = code.matches("let k = c_").count();
     let labelled = lines
         .windows(3)
-        .filter(|w| w[0].trim_start().starts_with("// equation ") && w[2].contains("let k = c["))
+        .filter(|w| w[0].trim_start().starts_with("// equation ") && w[2].contains("let k = c_"))
         .count();
     assert_eq!(
         labelled, blocks,

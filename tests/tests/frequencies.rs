@@ -42,14 +42,9 @@ fn set(desc: &ModelDescription, p: &mut [f64], name: &str, value: f64) {
     p[desc.parameter_index(name).unwrap()] = value;
 }
 
-/// Every effect except the named ones.
-fn effects_without(desc: &ModelDescription, off: &[&str]) -> u64 {
-    let mut m = desc.all_effects();
-    for name in off {
-        let k = desc.effects.iter().position(|e| e.name == *name).unwrap();
-        m &= !(1u64 << k);
-    }
-    m
+/// Every effect except those of `off` (the generated type's named bits).
+fn effects_without(desc: &ModelDescription, off: u64) -> u64 {
+    desc.all_effects() & !off
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -108,7 +103,10 @@ fn roots(modes: usize, case: Case, basis: Basis, method: JacobianMethod) -> (Roo
         q: vec![0.0; n],
         u: vec![0.0; n],
         inputs: vec![0.0; 2],
-        effects: effects_without(desc, &["gravity", "base_damping", "internal_damping"]),
+        effects: effects_without(
+            desc,
+            Arm1::EFFECT_GRAVITY | Arm1::EFFECT_BASE_DAMPING | Arm1::EFFECT_INTERNAL_DAMPING,
+        ),
     };
     let opts = LinearizeOptions {
         prescribed: vec![0, 1],
@@ -287,4 +285,18 @@ fn convergence_table() {
             }
         }
     }
+}
+
+/// The generated type's named effect bits are the bits the runtime gives the effects: an
+/// effect's position in the description, in every variant of the spec.
+#[test]
+fn the_named_effect_bits_follow_the_description() {
+    let desc = Arm1::description();
+    let bit = |name: &str| 1u64 << desc.effects.iter().position(|e| e.name == name).unwrap();
+    assert_eq!(Arm1::EFFECT_GRAVITY, bit("gravity"));
+    assert_eq!(Arm1::EFFECT_CENTRIFUGAL, bit("centrifugal"));
+    assert_eq!(Arm1::EFFECT_STIFFENING, bit("stiffening"));
+    assert_eq!(Arm1::EFFECT_BASE_DAMPING, bit("base_damping"));
+    assert_eq!(Arm1::EFFECT_INTERNAL_DAMPING, bit("internal_damping"));
+    assert_eq!(Arm8::EFFECT_INTERNAL_DAMPING, Arm1::EFFECT_INTERNAL_DAMPING);
 }

@@ -119,13 +119,8 @@ fn param(desc: &ModelDescription, p: &[f64], name: &str) -> f64 {
     p[desc.parameter_index(name).unwrap()]
 }
 
-fn effects_without(desc: &ModelDescription, off: &[&str]) -> u64 {
-    let mut m = desc.all_effects();
-    for name in off {
-        let k = desc.effects.iter().position(|e| e.name == *name).unwrap();
-        m &= !(1u64 << k);
-    }
-    m
+fn effects_without(desc: &ModelDescription, off: u64) -> u64 {
+    desc.all_effects() & !off
 }
 
 /// Default parameters, payload inertias 0; `slender` divides the bending stiffness by 100
@@ -158,10 +153,11 @@ fn spinning(model: &dyn Model, omega: f64, gravity: bool) -> Linearization {
     let n = model.dim();
     let mut u = vec![0.0; n];
     u[desc.coordinate("theta").unwrap().offset] = omega;
-    let off: &[&str] = if gravity {
-        &["base_damping", "internal_damping"]
+    let damping = Arm6::EFFECT_BASE_DAMPING | Arm6::EFFECT_INTERNAL_DAMPING;
+    let off = if gravity {
+        damping
     } else {
-        &["gravity", "base_damping", "internal_damping"]
+        damping | Arm6::EFFECT_GRAVITY
     };
     let op = OperatingPoint {
         t: 0.0,
@@ -315,7 +311,10 @@ fn free_hub_frequencies_interlace_the_held_ones() {
             q: vec![0.0; n],
             u,
             inputs: vec![0.0; 2],
-            effects: effects_without(desc, &["gravity", "base_damping", "internal_damping"]),
+            effects: effects_without(
+                desc,
+                Arm6::EFFECT_GRAVITY | Arm6::EFFECT_BASE_DAMPING | Arm6::EFFECT_INTERNAL_DAMPING,
+            ),
         };
         let opts = LinearizeOptions {
             prescribed: vec![d],

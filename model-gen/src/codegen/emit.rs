@@ -7,6 +7,7 @@
 use crate::algebra::expr::{coef_f64, Atom};
 use crate::codegen::discretize::{ModalModel, Row, Shape, TableFactor, TimeFactor};
 use crate::codegen::layout::{err, layout, Column, LaidTerm, Layout, TableSpec, Variant};
+use crate::codegen::names::{Coefficients, EffectBits};
 use crate::codegen::ops::{term_ops, Ops};
 use crate::codegen::rust_text::{f64_lit, param_expr, rust_str};
 use crate::mechanics::model::{Model, SymKind};
@@ -191,9 +192,10 @@ fn provenance(model: &Model, t: &LaidTerm) -> String {
     format!("{PROVENANCE}!({});\n", rust_str(&text))
 }
 
-/// The loop nest of one term, adding into `f` (or `m` for mass terms).
-fn term_code(lay: &Layout, k: usize, t: &LaidTerm, model: &Model) -> Result<String, Diagnostic> {
-    let mut outer = vec![format!("c[{k}]")];
+/// The loop nest of one term, adding into `f` (or `m` for mass terms); `coef` is the
+/// local holding its coefficient.
+fn term_code(lay: &Layout, coef: &str, t: &LaidTerm, model: &Model) -> Result<String, Diagnostic> {
+    let mut outer = vec![coef.to_string()];
     let mut inner = vec![table_access(lay, t)];
     for f in &t.time {
         let (inside, code) = time_code(lay, f, model)?;
@@ -275,7 +277,7 @@ fn state_var(lay: &Layout, f: &TimeFactor) -> Option<(bool, String)> {
 /// d(term)/d(state) for every occurrence of a state variable, and d/d(frac).
 fn jacobian_code(
     lay: &Layout,
-    k: usize,
+    coef: &str,
     t: &LaidTerm,
     model: &Model,
 ) -> Result<String, Diagnostic> {
@@ -305,7 +307,7 @@ fn jacobian_code(
                         let o = lay
                             .coord_offset(*sym)
                             .ok_or_else(|| err("unknown coordinate"))?;
-                        let mut other = vec![format!("c[{k}]"), table_access(lay, t)];
+                        let mut other = vec![coef.to_string(), table_access(lay, t)];
                         for (p2, g) in t.time.iter().enumerate() {
                             if p2 != pos {
                                 other.push(time_code(lay, g, model)?.1);
@@ -336,7 +338,7 @@ fn jacobian_code(
                 None => continue,
             },
         };
-        let mut factors = vec![format!("c[{k}]"), table_access(lay, t)];
+        let mut factors = vec![coef.to_string(), table_access(lay, t)];
         for (p2, g) in t.time.iter().enumerate() {
             if p2 != pos {
                 factors.push(time_code(lay, g, model)?.1);
@@ -355,7 +357,7 @@ fn jacobian_code(
 /// Potential of a position-only polynomial term of degree k: -(1/(k+1)) q_row * term.
 fn potential_code(
     lay: &Layout,
-    k: usize,
+    coef: &str,
     t: &LaidTerm,
     model: &Model,
 ) -> Result<Option<String>, Diagnostic> {
@@ -369,7 +371,7 @@ fn potential_code(
         return Ok(None);
     }
     let degree = t.time.len();
-    let mut factors = vec![format!("c[{k}]"), table_access(lay, t)];
+    let mut factors = vec![coef.to_string(), table_access(lay, t)];
     for g in &t.time {
         factors.push(time_code(lay, g, model)?.1);
     }
@@ -412,7 +414,8 @@ const PART_BYTES: usize = 4_000;
 struct Group {
     /// The line naming the group's effects, if it is named.
     comment: String,
-    mask: u64,
+    /// Its mask test's opening (`Emitter::group_open`).
+    open: String,
     /// The `cfg(test)` entry counter, reported once per call of the group.
     counter: String,
     terms: Vec<String>,
@@ -422,7 +425,7 @@ impl Group {
     fn len(&self) -> usize {
         self.comment.len()
             + self.counter.len()
-            + 32
+            + self.open.len()
             + self.terms.iter().map(String::len).sum::<usize>()
     }
 
@@ -430,11 +433,7 @@ impl Group {
     /// when `first`.
     fn wrap(&self, terms: &str, first: bool) -> String {
         let counter = if first { self.counter.as_str() } else { "" };
-        format!(
-            "{}{}{counter}{terms}}}\n",
-            self.comment,
-            Emitter::group_open(self.mask)
-        )
+        format!("{}{}{counter}{terms}}}\n", self.comment, self.open)
     }
 }
 
@@ -486,7 +485,7 @@ fn spec_code(t: &TableSpec) -> String {
 
 /// Spec text for a `///` comment: rustc refuses control characters there (a bare carriage
 /// return is an error), so every one becomes a space, whatever the lexer let through.
-fn doc_text(s: &str) -> String {
+pub(super) fn doc_text(s: &str) -> String {
     s.chars()
         .map(|c| if c.is_control() { ' ' } else { c })
         .collect()
@@ -511,15 +510,18 @@ pub fn emit(
     let mut lay = layout(model, mm, variant)?;
     let kept_tables = lay.tables.len();
     // The validity monitor's dropped terms; appends their tables to the layout's.
-    let pruned = super::pruned_code::pruned_functions(dv, &mut lay, variant, spec_path, RT);
+    let coefs = Coefficients::new(model, &lay)?;
+    let pruned =
+        super::pruned_code::pruned_functions(dv, &mut lay, variant, spec_path, RT, coefs.indices());
     let e = Emitter {
         rt: RT,
         name,
         model,
         lay: &lay,
         kept_tables,
+        coefs,
+        effects: EffectBits::new(model, &lay),
     };
-    let coefs = e.coefficients()?;
     let mass = e.mass_bodies()?;
     let (forces, force_parts) = e.split_body(&e.force_term_groups()?, &e.forces_part());
     let (jacobian_groups, potential_groups) = e.jacobian_and_potential_groups()?;
@@ -538,7 +540,7 @@ pub fn emit(
             "/// Labels a generated block with the term it computes; expands to nothing.\n#[allow(unused_macros)]\nmacro_rules! {PROVENANCE} {{ ($($t:tt)*) => {{}}; }}\n"
         ),
         e.struct_decl(),
-        e.inherent_impl(spec_path, &coefs, &mass, [&payloads, &gyrations]),
+        e.inherent_impl(spec_path, &mass, [&payloads, &gyrations]),
         e.params_struct(),
         e.group_costs(),
         e.model_impl(&mass, &forces, &jacobians, potential.as_deref(), &pruned),
@@ -558,6 +560,10 @@ struct Emitter<'a> {
     lay: &'a Layout,
     /// The model's own tables; the validity monitor's follow them.
     kept_tables: usize,
+    /// The terms' coefficients, each a local named from its expression.
+    coefs: Coefficients,
+    /// The effects' bits, each a constant named from its effect.
+    effects: EffectBits,
 }
 
 /// The mass matrix's terms: the constant part, per effect group, formed once at
@@ -572,13 +578,18 @@ struct MassBodies {
 
 impl Emitter<'_> {
     /// The group's opening: always-on terms in a plain block, the others behind
-    /// `on & mask == mask`.
-    fn group_open(mask: u64) -> String {
+    /// `on & mask == mask`, the mask named by its effects' constants.
+    fn group_open(&self, mask: u64) -> String {
         if mask == 0 {
             "{\n".to_string()
         } else {
-            format!("if on & {mask:#x} == {mask:#x} {{\n")
+            format!("if {}::effects_on(on, {}) {{\n", self.name, self.mask(mask))
         }
+    }
+
+    /// `mask` by the type's effect constants (see `names::EffectBits::mask`).
+    fn mask(&self, mask: u64) -> String {
+        self.effects.mask(self.name, mask)
     }
 
     /// In model-runtime's own unit-test build only (`cfg(test)` is judged where `#[model]`
@@ -596,7 +607,8 @@ impl Emitter<'_> {
     /// Operation counts of a set of terms, as the runtime's `GroupCost`.
     fn group_cost(&self, mask: u64, ops: &Ops) -> String {
         format!(
-            "{rt}::model::GroupCost {{ mask: {mask:#x}, ops: {} }}",
+            "{rt}::model::GroupCost {{ mask: {}, ops: {} }}",
+            self.mask(mask),
             ops.code(self.rt),
             rt = self.rt
         )
@@ -622,17 +634,9 @@ impl Emitter<'_> {
     /// The loop nest of term `k` (see [`term_code`]), its errors located.
     fn term(&self, k: usize) -> Result<String, Diagnostic> {
         let t = &self.lay.terms[k];
-        let code = term_code(self.lay, k, t, self.model).map_err(|d| self.at_row(t, d))?;
+        let code =
+            term_code(self.lay, self.coefs.of(k), t, self.model).map_err(|d| self.at_row(t, d))?;
         Ok(provenance(self.model, t) + &code)
-    }
-
-    /// The per-term coefficients, parameter expressions evaluated at construction.
-    fn coefficients(&self) -> Result<Vec<String>, Diagnostic> {
-        self.lay
-            .terms
-            .iter()
-            .map(|t| param_expr(self.lay, &t.coef))
-            .collect()
     }
 
     fn mass_bodies(&self) -> Result<MassBodies, Diagnostic> {
@@ -655,11 +659,11 @@ impl Emitter<'_> {
                 for k in constant {
                     out.constant.push_str(&self.term(k)?);
                 }
-                let _ = writeln!(out.constant, "groups.push(({mask:#x}_u64, m));\n}}");
+                let _ = writeln!(out.constant, "groups.push(({}, m));\n}}", self.mask(mask));
             }
             if !varying.is_empty() {
                 out.varying.push_str(&self.group_label(mask));
-                out.varying.push_str(&Self::group_open(mask));
+                out.varying.push_str(&self.group_open(mask));
                 for k in varying {
                     out.varying.push_str(&self.term(k)?);
                 }
@@ -694,7 +698,7 @@ impl Emitter<'_> {
             let terms = ks.iter().map(|k| self.term(*k)).collect::<Result<_, _>>()?;
             groups.push(Group {
                 comment,
-                mask,
+                open: self.group_open(mask),
                 counter: self.counter("forces", mask),
                 terms,
             });
@@ -715,19 +719,20 @@ impl Emitter<'_> {
         for (mask, ks) in group_by_mask(lay, false) {
             let mut j = Group {
                 comment: self.group_label(mask),
-                mask,
+                open: self.group_open(mask),
                 counter: self.counter("force_jacobians", mask),
                 terms: Vec::new(),
             };
             let mut v = Group {
                 comment: String::new(),
-                mask,
+                open: self.group_open(mask),
                 counter: String::new(),
                 terms: Vec::new(),
             };
             for k in ks {
                 let t = &lay.terms[k];
-                j.terms.push(match jacobian_code(lay, k, t, self.model) {
+                let coef = self.coefs.of(k);
+                j.terms.push(match jacobian_code(lay, coef, t, self.model) {
                     // A term with no state factor has no Jacobian: no block, no label.
                     Ok(code) if code.trim().is_empty() => code,
                     Ok(code) => provenance(self.model, t) + &code,
@@ -737,7 +742,7 @@ impl Emitter<'_> {
                     polynomial = false;
                 }
                 if let Some(code) =
-                    potential_code(lay, k, t, self.model).map_err(|d| self.at_row(t, d))?
+                    potential_code(lay, coef, t, self.model).map_err(|d| self.at_row(t, d))?
                 {
                     v.terms.push(code);
                 }
@@ -795,9 +800,11 @@ impl Emitter<'_> {
             let module = format!("__{}_{}_{i}", self.name, part.function);
             let _ = writeln!(
                 items,
-                "#[doc(hidden)]\n#[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, non_snake_case, unused_parens)]\nmod {module} {{\n#[inline(never)]\npub(super) fn run({}){} {{\n{code}{}}}\n}}",
+                "#[doc(hidden)]\n#[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, unused_imports, non_snake_case, unused_parens)]\nmod {module} {{\nuse super::{};\n#[inline(never)]\npub(super) fn run({}){} {{\n{}{code}{}}}\n}}",
+                self.name,
                 part.params,
                 if part.returns_v { " -> f64" } else { "" },
+                self.coefs.bindings(),
                 if part.returns_v { "v\n" } else { "" },
             );
             if part.returns_v {
@@ -832,7 +839,6 @@ impl Emitter<'_> {
     fn inherent_impl(
         &self,
         spec_path: Option<&str>,
-        coefs: &[String],
         mass: &MassBodies,
         [payloads, gyrations]: [&str; 2],
     ) -> String {
@@ -865,7 +871,7 @@ impl {name} {{
     pub const MASS_IS_CONSTANT: bool = {mconst};
     /// The spec this model was generated from (included so that editing it rebuilds).
     pub const SPEC: &'static str = {spec_src};
-{description}
+{effect_bits}{description}
     /// The modal constants, one per distinct table.
     pub fn table_specs() -> Vec<{rt}::modal::TableSpec> {{
         use {rt}::modal::{{Factor, Shape, TableSpec}};
@@ -925,7 +931,7 @@ impl {name} {{
         for (k, t) in tb.iter().enumerate() {{
             {rt}::model::check_len("table entries", t.len(), TABLE_LENS[k])?;
         }}
-        let c = vec![{coefs}];
+        {coefs}
         let flat: Vec<f64> = tb.iter().flatten().copied().collect();
         // The always-on group dense, the switched ones as their non-zero entries: an
         // effect off costs a copy and the other groups' entries, not a dense sum.
@@ -949,6 +955,7 @@ impl {name} {{
     fn constant_mass(c: &[f64], flat: &[f64]) -> Result<Vec<(u64, Vec<f64>)>, {rt}::model::ModelError> {{
         let c: &[f64; {ncoef}] = {rt}::model::fixed("coefficients", c)?;
         let tb: &[f64; {nflat}] = {rt}::model::fixed("tables", flat)?;
+        {bindings}
         let mut groups = Vec::new();
         {mass_const}
         Ok(groups)
@@ -970,6 +977,12 @@ impl {name} {{
     pub fn tables(&self) -> &[Vec<f64>] {{
         &self.tb
     }}
+
+    /// Whether every effect of `mask` is on in `on` (a group's test).
+    #[inline(always)]
+    const fn effects_on(on: u64, mask: u64) -> bool {{
+        on & mask == mask
+    }}
 }}
 "#,
             dim = lay.dim,
@@ -980,9 +993,11 @@ impl {name} {{
             specs = specs.join(",\n"),
             ntables = lay.tables.len(),
             lens = lens.join(", "),
-            coefs = coefs.join(",\n"),
+            coefs = self.coefs.definitions(),
+            bindings = self.coefs.bindings(),
+            effect_bits = self.effects.declarations(self.model, lay),
             dim2 = lay.dim * lay.dim,
-            ncoef = lay.terms.len(),
+            ncoef = self.coefs.len(),
             nflat = lay.flat_len(),
             mass_const = mass.constant,
             payloads = payloads,
@@ -1106,7 +1121,7 @@ impl {name} {{
             function,
             params: format!(
                 "{state}, c: &[f64; {nc}], tb: &[f64; {nf}], {out}",
-                nc = self.lay.terms.len(),
+                nc = self.coefs.len(),
                 nf = self.lay.flat_len()
             ),
             args,
@@ -1144,14 +1159,16 @@ impl {name} {{
     }
 
     /// The `let c` and `let tb` bindings every evaluating function starts with: the
-    /// coefficients and the flat tables as fixed-size arrays.
+    /// coefficients and the flat tables as fixed-size arrays, then each coefficient by
+    /// its name.
     fn fixed_arrays(&self, c: &str, flat: &str) -> String {
         format!(
             "let c: &[f64; {ncoef}] = {rt}::model::fixed(\"coefficients\", {c})?;\n\
-             let tb: &[f64; {nflat}] = {rt}::model::fixed(\"tables\", {flat})?;\n",
+             let tb: &[f64; {nflat}] = {rt}::model::fixed(\"tables\", {flat})?;\n{bindings}",
             rt = self.rt,
-            ncoef = self.lay.terms.len(),
+            ncoef = self.coefs.len(),
             nflat = self.lay.flat_len(),
+            bindings = self.coefs.bindings(),
         )
     }
 
@@ -1176,6 +1193,7 @@ impl {name} {{
         }}
         let c: &[f64; {ncoef}] = match {rt}::model::fixed("coefficients", &self.c) {{ Ok(c) => c, Err(e) => return Some(Err(e)) }};
         let tb: &[f64; {nflat}] = match {rt}::model::fixed("tables", &self.flat) {{ Ok(t) => t, Err(e) => return Some(Err(e)) }};
+        {bindings}
         for x in dfdq.iter_mut().chain(dfdu.iter_mut()).chain(dfdfrac.iter_mut()) {{
             *x = 0.0;
         }}
@@ -1186,8 +1204,9 @@ impl {name} {{
             dim = lay.dim,
             dim2 = lay.dim * lay.dim,
             ninputs = lay.inputs.len(),
-            ncoef = lay.terms.len(),
+            ncoef = self.coefs.len(),
             nflat = lay.flat_len(),
+            bindings = self.coefs.bindings(),
         )
     }
 
@@ -1291,7 +1310,7 @@ impl {name} {{
         let q: &[f64; {dim}] = {rt}::model::fixed("q", q)?;
         let m: &mut [f64; {dim2}] = {rt}::model::fixed_mut("mass matrix", m)?;
         {fixed}
-        if on & {const_mask:#x} == {const_mask:#x} {{
+        if Self::effects_on(on, {const_mask}) {{
             m.copy_from_slice(&self.m0);
         }} else {{
             m.copy_from_slice(&self.m_base);
@@ -1304,7 +1323,7 @@ impl {name} {{
             dim = lay.dim,
             dim2 = lay.dim * lay.dim,
             fixed = self.fixed_arrays("&self.c", "&self.flat"),
-            const_mask = mass.constant_mask,
+            const_mask = self.mask(mass.constant_mask),
             body = mass.varying,
         )
     }

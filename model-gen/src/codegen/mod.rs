@@ -8,6 +8,7 @@ pub mod emit;
 pub mod interpret;
 pub mod kind;
 pub mod layout;
+mod names;
 pub mod ops;
 pub mod pruned;
 mod pruned_code;

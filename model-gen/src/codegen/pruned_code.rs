@@ -107,6 +107,7 @@ pub(crate) fn pruned_functions(
     variant: &Variant,
     spec_path: Option<&str>,
     rt: &str,
+    coef_of: &[usize],
 ) -> String {
     let model = &dv.model;
     let (parts, _) = super::pruned::pruned_parts(dv);
@@ -145,7 +146,7 @@ pub(crate) fn pruned_functions(
     let mut args = Vec::new();
     let mut kept = Vec::new();
     for (k, t) in lay.terms.iter().enumerate() {
-        match term_words(lay, t, k, lay.table_offset(t.table), &mut args) {
+        match term_words(lay, t, coef_of[k], lay.table_offset(t.table), &mut args) {
             Some(w) => kept.extend(w),
             None => return String::new(),
         }

@@ -9,7 +9,7 @@ use crate::codegen::discretize::{ModalModel, Row, Shape, TableFactor, TimeFactor
 use crate::codegen::layout::{err, layout, Column, LaidTerm, Layout, TableSpec, Variant};
 use crate::codegen::names::{Coefficients, EffectBits};
 use crate::codegen::ops::{term_ops, Ops};
-use crate::codegen::rust_text::{f64_lit, param_expr, rust_str};
+use crate::codegen::rust_text::{doc_text, f64_lit, param_expr, rust_str, PROVENANCE};
 use crate::mechanics::model::{Model, SymKind};
 use crate::reduction::derivation::Derivation;
 use crate::syntax::diagnostic::Diagnostic;
@@ -141,12 +141,6 @@ fn time_code(lay: &Layout, f: &TimeFactor, model: &Model) -> Result<(bool, Strin
         }
     })
 }
-
-/// The name of the no-op macro that labels each term's block with where it comes from
-/// (`__provenance!("equation v[i]: (rho) * q_v[j]*dot(theta)*dot(theta) * ...")`). A
-/// macro call rather than a comment, because comments do not survive the token stream
-/// (nor prettyplease in `model-gen expand`, which turns these calls back into comments).
-pub const PROVENANCE: &str = "__provenance";
 
 /// Generated code as a person reads it (`model-gen expand`): each provenance call, as
 /// prettyplease prints it (on one line, or its string on the lines in between), becomes a
@@ -481,14 +475,6 @@ fn spec_code(t: &TableSpec) -> String {
             .join(", "),
         factors.join(", ")
     )
-}
-
-/// Spec text for a `///` comment: rustc refuses control characters there (a bare carriage
-/// return is an error), so every one becomes a space, whatever the lexer let through.
-pub(super) fn doc_text(s: &str) -> String {
-    s.chars()
-        .map(|c| if c.is_control() { ' ' } else { c })
-        .collect()
 }
 
 const RT: &str = "::model_runtime";

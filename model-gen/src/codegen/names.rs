@@ -92,7 +92,7 @@ impl Coefficients {
             let label = format!("coefficient {} = {}", e.name, e.text);
             s.push_str(&format!(
                 "{}!({});\nlet {}: f64 = {};\n",
-                super::emit::PROVENANCE,
+                super::rust_text::PROVENANCE,
                 rust_str(&label),
                 e.name,
                 e.code
@@ -215,7 +215,7 @@ impl EffectBits {
                 .iter()
                 .find(|e| e.sym == *sym)
                 .and_then(|e| e.doc.as_deref())
-                .map(|d| format!(": {}", super::emit::doc_text(d)))
+                .map(|d| format!(": {}", super::rust_text::doc_text(d)))
                 .unwrap_or_default();
             s.push_str(&format!(
                 "    /// The bit of effect `{}`{doc} in `Point::effects`.\n    pub const {name}: u64 = 1 << {b};\n",

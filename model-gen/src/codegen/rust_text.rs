@@ -1,6 +1,7 @@
 //! How the emitters write values as Rust: float literals, parameter-only coefficients and
-//! string literals. Its own module so that the model's emitter (`emit`) and the validity
-//! monitor's (`pruned_code`) share it without importing each other.
+//! string literals, doc text and the provenance label. Its own module so that the model's
+//! emitter (`emit`), the validity monitor's (`pruned_code`) and the namer (`names`) share
+//! it without importing each other.
 
 use crate::algebra::expr::{coef_f64, Atom, Expr};
 use crate::codegen::layout::{err, Layout};
@@ -50,4 +51,18 @@ pub(crate) fn param_expr(lay: &Layout, e: &Expr) -> Result<String, Diagnostic> {
 /// A string as a Rust literal.
 pub(crate) fn rust_str(s: &str) -> String {
     format!("{s:?}")
+}
+
+/// The name of the no-op macro that labels each term's block with where it comes from
+/// (`__provenance!("equation v[i]: (rho) * q_v[j]*dot(theta)*dot(theta) * ...")`). A
+/// macro call rather than a comment, because comments do not survive the token stream
+/// (nor prettyplease in `model-gen expand`, which turns these calls back into comments).
+pub(crate) const PROVENANCE: &str = "__provenance";
+
+/// Spec text for a `///` comment: rustc refuses control characters there (a bare carriage
+/// return is an error), so every one becomes a space, whatever the lexer let through.
+pub(crate) fn doc_text(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_control() { ' ' } else { c })
+        .collect()
 }

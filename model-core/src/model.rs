@@ -6,14 +6,7 @@ use crate::modes::{
 };
 use thiserror::Error;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Constraint {
-    Positive,
-    NonNegative,
-    /// 0 < value <= 1 (orders of fractional derivatives).
-    UnitInterval,
-    Any,
-}
+pub use crate::kinds::{Constraint, FieldKind};
 
 /// A parameter of a generated model, as the model, the registry and the scene layer see it.
 #[derive(Clone, Debug, PartialEq)]
@@ -254,22 +247,6 @@ impl Basis {
             Basis::Polynomials => Box::new(Polynomials::new(count, length)?),
         })
     }
-}
-
-/// What a field's admissible functions must be, as the engine read it off the spec: the
-/// field's differential order (from its stiffness) and its support at x = 0. The free
-/// end's conditions are natural, so the family only fixes the essential ones and, for the
-/// eigenfunction families, which operator's modes to use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum FieldKind {
-    /// Fourth order, clamped (φ = φ' = 0 at 0): bending.
-    #[default]
-    ClampedBeam,
-    /// Fourth order, pinned (φ = 0, φ'' natural at 0): no eigenfunction family here yet,
-    /// polynomials from x on.
-    PinnedBeam,
-    /// Second order, fixed (φ = 0 at 0): twist, axial stretch, a string.
-    FixedShaft,
 }
 
 impl Basis {

@@ -68,16 +68,6 @@ pub fn table_spec(t: &model_gen::codegen::layout::TableSpec) -> TableSpec {
     }
 }
 
-/// The runtime's name for the engine's basis family.
-pub fn field_kind(k: model_gen::codegen::kind::FieldKind) -> FieldKind {
-    use model_gen::codegen::kind::FieldKind as K;
-    match k {
-        K::ClampedBeam => FieldKind::ClampedBeam,
-        K::PinnedBeam => FieldKind::PinnedBeam,
-        K::FixedShaft => FieldKind::FixedShaft,
-    }
-}
-
 /// Every modal table of a layout at parameters `p`, on `basis` with each field's domain
 /// length in `lengths`: what a generated model computes in its constructor.
 pub fn modal_tables(lay: &Layout, p: &[f64], lengths: &[f64], basis: Basis) -> Vec<Vec<f64>> {
@@ -119,7 +109,7 @@ pub fn try_modal_tables(
         .zip(field_payloads(lay, p, lengths))
         .zip(field_gyrations(lay, p, lengths))
         .zip(lengths)
-        .map(|(((((_, _, n), k), t), s), l)| basis.build_field_rotary(field_kind(*k), *n, *l, t, s))
+        .map(|(((((_, _, n), k), t), s), l)| basis.build_field_rotary(*k, *n, *l, t, s))
         .collect::<Result<_, _>>()?;
     let refs: Vec<&dyn AdmissibleFunctions> = bases
         .iter()
@@ -412,7 +402,7 @@ impl Model for InterpretedModel {
     }
 
     fn field_kinds(&self) -> Vec<FieldKind> {
-        self.lay.kinds.iter().map(|k| field_kind(*k)).collect()
+        self.lay.kinds.clone()
     }
 
     fn field_gyrations(&self) -> Vec<f64> {

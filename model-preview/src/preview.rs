@@ -13,8 +13,7 @@ use model_gen::Derivation;
 use model_gen::ModalModel;
 use model_runtime::driver::{self, DriverError, RunOptions, RunReport};
 use model_runtime::model::{
-    Basis, Constraint, CoordinateDesc, EffectDesc, Model, ModelDescription, ParameterDesc,
-    PrunedTerm,
+    Basis, CoordinateDesc, EffectDesc, Model, ModelDescription, ParameterDesc, PrunedTerm,
 };
 use model_runtime::registry::{self, CompiledModel};
 use model_runtime::scene::{self, Scene, SceneErrors, Variant};
@@ -152,7 +151,7 @@ impl PreviewSpec {
     /// builder (`codegen::description`, which also writes the compiled model's
     /// `description()`), its strings leaked to the `'static` the runtime's type holds.
     fn describe(&self, lay: &Layout) -> ModelDescription {
-        use model_gen::codegen::description::{self, Constraint as C};
+        use model_gen::codegen::description;
         let d = description::describe(&self.dv.model, lay);
         let names = |v: &[String]| v.iter().map(|s| leak(s)).collect();
         ModelDescription {
@@ -173,11 +172,7 @@ impl PreviewSpec {
                 .map(|p| ParameterDesc {
                     name: leak(&p.name),
                     default: p.default,
-                    constraint: match p.constraint {
-                        C::Positive => Constraint::Positive,
-                        C::UnitInterval => Constraint::UnitInterval,
-                        C::NonNegative => Constraint::NonNegative,
-                    },
+                    constraint: p.constraint,
                     doc: leak(&p.doc),
                 })
                 .collect(),

@@ -3,9 +3,9 @@
 //! emitter writes it as the generated type's `description()` literal; the preview turns it
 //! into the runtime's `ModelDescription` field by field. One builder, so that a compiled
 //! model and its preview cannot describe one spec differently (the way serde_derive builds
-//! one `internals::ast` for both of its back ends). The engine does not depend on the
-//! runtime's crate (it would put nalgebra into every build script's host compile), so the
-//! types here mirror model-core's; the variant names are the same.
+//! one `internals::ast` for both of its back ends). The engine depends on model-core's
+//! `kinds` only (the rest would put nalgebra into every build script's host compile), so
+//! the structs here mirror model-core's; the enums are model-core's own.
 
 use super::discretize::{Row, TimeFactor};
 use super::layout::{Column, LaidTerm, Layout};
@@ -13,26 +13,8 @@ use super::rust_text::{f64_lit, rust_str};
 use crate::algebra::expr::{coef_f64, Atom, Domain, Sym};
 use crate::mechanics::model::{Model, SymKind};
 
-/// What a parameter's value must satisfy (model-core's `model::Constraint`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Constraint {
-    /// A domain's length.
-    Positive,
-    /// The fractional damping's order.
-    UnitInterval,
-    NonNegative,
-}
-
-impl Constraint {
-    /// The variant's name in the runtime's `model::Constraint`.
-    pub fn code(self) -> &'static str {
-        match self {
-            Constraint::Positive => "Positive",
-            Constraint::UnitInterval => "UnitInterval",
-            Constraint::NonNegative => "NonNegative",
-        }
-    }
-}
+/// What a parameter's value must satisfy: model-core's `model::Constraint` itself.
+pub use model_core::kinds::Constraint;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Coordinate {

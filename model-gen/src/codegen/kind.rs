@@ -8,24 +8,8 @@ use crate::mechanics::model::{Support, SymKind};
 use crate::reduction::derivation::Derivation;
 use crate::syntax::diagnostic::Diagnostic;
 
-/// The runtime's `model::FieldKind`, named here because the engine does not depend on it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FieldKind {
-    ClampedBeam,
-    PinnedBeam,
-    FixedShaft,
-}
-
-impl FieldKind {
-    /// The variant's name in the runtime's `model::FieldKind`.
-    pub fn code(self) -> &'static str {
-        match self {
-            FieldKind::ClampedBeam => "ClampedBeam",
-            FieldKind::PinnedBeam => "PinnedBeam",
-            FieldKind::FixedShaft => "FixedShaft",
-        }
-    }
-}
+/// The family of admissible functions: model-core's `model::FieldKind` itself.
+pub use model_core::kinds::FieldKind;
 
 /// The highest x-derivative of `field` in its own field equation (4 for bending, 2 for a
 /// twist or an axial field), or None if it has no equation or no derivative of itself.

@@ -6,16 +6,8 @@ use crate::algebra::frames::{Comps, Frames};
 use crate::syntax::ast::{Span, UnitText};
 use std::collections::BTreeMap;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Support {
-    /// f(0) = f'(0) = 0
-    Clamped,
-    /// f(0) = f''(0) = 0
-    Pinned,
-    /// f(0) = 0
-    Fixed,
-    Free,
-}
+/// A field's support at x = 0: model-core's, shared with the runtime.
+pub use model_core::kinds::Support;
 
 #[derive(Clone, Debug)]
 pub enum SymKind {

@@ -402,6 +402,50 @@ pub struct Point<'a> {
     pub effects: u64,
 }
 
+/// Whose forces [`Model::agent_forces`] evaluates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Agent {
+    /// The terms of effect bit k: the groups whose mask contains it (those `effects`
+    /// switches on); none when the bit is off.
+    Effect(u32),
+    /// The terms that read input k (they vanish with it).
+    Input(usize),
+}
+
+/// [`Model::agent_forces`] as f(at) − f(at without the agent): `full` minus one more
+/// `forces` call with the effect bit cleared, or the input set to 0.
+pub fn agent_forces_by_difference<M: Model + ?Sized>(
+    model: &M,
+    at: &Point,
+    agent: Agent,
+    full: &[f64],
+    f: &mut [f64],
+) -> Result<(), ModelError> {
+    check_len("full forces", full.len(), f.len())?;
+    let mut inputs_without;
+    let without = match agent {
+        Agent::Effect(b) => Point {
+            effects: at.effects & !1u64.checked_shl(b).unwrap_or(0),
+            ..*at
+        },
+        Agent::Input(k) => {
+            inputs_without = at.inputs.to_vec();
+            if let Some(x) = inputs_without.get_mut(k) {
+                *x = 0.0;
+            }
+            Point {
+                inputs: &inputs_without,
+                ..*at
+            }
+        }
+    };
+    model.forces(&without, f)?;
+    for (x, a) in f.iter_mut().zip(full) {
+        *x = a - *x;
+    }
+    Ok(())
+}
+
 /// A term the spec's pruning dropped, as the validity monitor names it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PrunedTerm {
@@ -439,8 +483,30 @@ pub trait Model: Send + Sync {
     /// must remove the payload's rotary inertia from M too, not only its forces.
     fn mass(&self, q: &[f64], effects: u64, m: &mut [f64]) -> Result<(), ModelError>;
 
+    /// M's block structure: per coordinate a label, coordinates of different labels
+    /// coupled by no entry of M at any state or effect mask (so each block factors on
+    /// its own). Empty: not known, one block.
+    fn mass_blocks(&self) -> &[usize] {
+        &[]
+    }
+
     /// The generalized forces at `at` (see [`Point`]), into `f`.
     fn forces(&self, at: &Point, f: &mut [f64]) -> Result<(), ModelError>;
+
+    /// One agent's share of the forces at `at`, into `f`: f(at) − f(at without the
+    /// agent), the agent's terms alone (an energy channel's power is u·f of it).
+    /// `full` is `forces(at)`. The default takes that difference with one more `forces`
+    /// call; generated models evaluate only the agent's terms, which is the same sum
+    /// without the cancellation (equal to rounding).
+    fn agent_forces(
+        &self,
+        at: &Point,
+        agent: Agent,
+        full: &[f64],
+        f: &mut [f64],
+    ) -> Result<(), ModelError> {
+        agent_forces_by_difference(self, at, agent, full, f)
+    }
 
     /// The parameter values the model was built with.
     fn parameters(&self) -> &[f64];

@@ -5,7 +5,7 @@
 use ::models::FlexibleArmTorsion4;
 use model_gen::codegen::interpret::{interpret_forces, interpret_mass};
 use model_gen::codegen::layout::{layout, Variant};
-use model_runtime::model::{Basis, Model};
+use model_runtime::model::{Agent, Basis, Model};
 use workspace_tests::models::*;
 use workspace_tests::*;
 
@@ -46,7 +46,7 @@ fn check_spec<M: Model>(
     }
     let lay = layout(&dv.model, &mm, &variant).expect("lays out");
     let mut rng = Rng(0x9e3779b97f4a7c15 ^ modes as u64);
-    let mut worst = (0.0_f64, 0.0_f64);
+    let mut worst = (0.0_f64, 0.0_f64, 0.0_f64);
     for case in 0..100 {
         // Parameters: defaults scaled by random factors in [0.5, 1.5].
         let desc = make(&defaults_of(spec)).description().clone();
@@ -100,8 +100,22 @@ fn check_spec<M: Model>(
                 on,
             },
         );
+        // The published block structure: no entry of M between two blocks.
+        let blocks = m.mass_blocks();
+        assert_eq!(blocks.len(), n, "a label per coordinate");
+        for i in 0..n {
+            for j in 0..n {
+                if blocks[i] != blocks[j] {
+                    assert_eq!(mi[i * n + j], 0.0, "M({i}, {j}) couples two blocks");
+                }
+            }
+        }
         let (em, ef) = (rel_err(&mg, &mi), rel_err(&fg, &fi));
         worst = (worst.0.max(em), worst.1.max(ef));
+        let ea = agents_against_interpreted_difference(
+            &m, &lay, &p, &tb, &dv.model, &q, &u, &inputs, &frac, on, &fi,
+        );
+        worst.2 = worst.2.max(ea);
         assert!(em <= 1e-12, "N={modes} case {case}: mass differs by {em:e}");
         assert!(
             ef <= 1e-12,
@@ -109,9 +123,82 @@ fn check_spec<M: Model>(
         );
     }
     println!(
-        "N = {modes}: worst relative difference, mass {:.1e}, forces {:.1e}",
-        worst.0, worst.1
+        "N = {modes}: worst relative difference, mass {:.1e}, forces {:.1e}, agents' forces {:.1e}",
+        worst.0, worst.1, worst.2
     );
+}
+
+/// The generated `agent_forces` of every effect bit and every input against the
+/// interpreter's f − f(without the agent) (`full`: the interpreted forces at `on`), as
+/// the largest difference over the largest entry of `full`; asserts it is at most 1e-12.
+#[allow(clippy::too_many_arguments)]
+fn agents_against_interpreted_difference<M: Model>(
+    m: &M,
+    lay: &model_gen::codegen::layout::Layout,
+    p: &[f64],
+    tb: &[Vec<f64>],
+    model: &model_gen::mechanics::model::Model,
+    q: &[f64],
+    u: &[f64],
+    inputs: &[f64],
+    frac: &[f64],
+    on: u64,
+    full: &[f64],
+) -> f64 {
+    let desc = m.description();
+    let scale = full.iter().fold(1e-300_f64, |a, x| a.max(x.abs()));
+    let interpreted = |inputs: &[f64], on: u64| {
+        interpret_forces(
+            lay,
+            p,
+            tb,
+            model,
+            &model_gen::codegen::interpret::State {
+                q,
+                u,
+                inputs,
+                frac,
+                on,
+            },
+        )
+    };
+    let agents = (0..desc.effects.len() as u32)
+        .map(Agent::Effect)
+        .chain((0..desc.inputs.len()).map(Agent::Input));
+    let mut worst = 0.0_f64;
+    for agent in agents {
+        let without = match agent {
+            Agent::Effect(b) => interpreted(inputs, on & !(1u64 << b)),
+            Agent::Input(k) => {
+                let mut i = inputs.to_vec();
+                i[k] = 0.0;
+                interpreted(&i, on)
+            }
+        };
+        let mut g = vec![f64::NAN; m.dim()];
+        m.agent_forces(
+            &model_runtime::model::Point {
+                t: 0.3,
+                q,
+                u,
+                inputs,
+                frac,
+                effects: on,
+            },
+            agent,
+            full,
+            &mut g,
+        )
+        .expect("agent forces");
+        let e = g
+            .iter()
+            .zip(full.iter().zip(&without))
+            .fold(0.0_f64, |a, (x, (f, w))| a.max((x - (f - w)).abs()))
+            / scale;
+        assert!(e <= 1e-12, "{agent:?} at effects {on:#x}: differs by {e:e}");
+        worst = worst.max(e);
+    }
+    worst
 }
 
 fn defaults_of(spec: &str) -> Vec<f64> {

@@ -15,6 +15,9 @@ use crate::syntax::diagnostic::Diagnostic;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
+mod agents;
+mod mass_blocks;
+
 // --------------------------------------------------------------------------- code
 
 /// Entry of a term's table in the flat table array (`tb`, a fixed-size array reference, so
@@ -522,6 +525,7 @@ pub fn emit(
     let coefs = e.coefficients()?;
     let mass = e.mass_bodies()?;
     let (forces, force_parts) = e.split_body(&e.force_term_groups()?, &e.forces_part());
+    let (agent_forces, agent_parts) = e.agent_forces_fn()?;
     let (jacobian_groups, potential_groups) = e.jacobian_and_potential_groups()?;
     let (jacobians, jacobian_parts) = e.split_body(&jacobian_groups, &e.jacobians_part());
     let (potential, potential_parts) = match potential_groups {
@@ -541,8 +545,16 @@ pub fn emit(
         e.inherent_impl(spec_path, &coefs, &mass, [&payloads, &gyrations]),
         e.params_struct(),
         e.group_costs(),
-        e.model_impl(&mass, &forces, &jacobians, potential.as_deref(), &pruned),
+        e.model_impl(
+            &mass,
+            &forces,
+            &jacobians,
+            potential.as_deref(),
+            &pruned,
+            &(agent_forces + &e.mass_blocks_fn()),
+        ),
         force_parts,
+        agent_parts,
         jacobian_parts,
         potential_parts,
     ]
@@ -1338,7 +1350,8 @@ impl {name} {{
         )
     }
 
-    /// `impl Model`: the functions in the order the runtime's trait lists them.
+    /// `impl Model`: the functions in the order the runtime's trait lists them;
+    /// `step_loop`: those only the step loop reads (the agents' forces, M's blocks).
     fn model_impl(
         &self,
         mass: &MassBodies,
@@ -1346,6 +1359,7 @@ impl {name} {{
         jacobians: &str,
         potential: Option<&str>,
         pruned: &str,
+        step_loop: &str,
     ) -> String {
         format!(
             r#"
@@ -1358,6 +1372,7 @@ impl {rt}::model::Model for {name} {{
 {accessors}
 {mass}
 {forces}
+{step_loop}
 }}
 "#,
             rt = self.rt,

@@ -5,7 +5,7 @@
 
 use crate::integrate::mass_diagnosis;
 use crate::integrate::SystemError;
-use crate::model::Model;
+use crate::model::{Agent, Model};
 use crate::scene::Motion;
 
 use super::plan::{ChannelKind, Plan};
@@ -23,7 +23,6 @@ pub(crate) struct Core<'a> {
     pub frac: Vec<f64>,
     pub f: Vec<f64>,
     f_tmp: Vec<f64>,
-    inputs_tmp: Vec<f64>,
     /// Row-major full mass matrix at `m_q`.
     pub m: Vec<f64>,
     m_q: Vec<f64>,
@@ -54,7 +53,6 @@ impl<'a> Core<'a> {
             frac: vec![0.0; n],
             f: vec![0.0; n],
             f_tmp: vec![0.0; n],
-            inputs_tmp: vec![0.0; plan.inputs.len()],
             m: vec![0.0; n * n],
             m_q: vec![0.0; n],
             m_valid: false,
@@ -196,38 +194,12 @@ impl<'a> Core<'a> {
                 if self.inputs[k] == 0.0 {
                     return Ok(0.0);
                 }
-                self.inputs_tmp.copy_from_slice(&self.inputs);
-                self.inputs_tmp[k] = 0.0;
-                self.model
-                    .forces(
-                        &crate::model::Point {
-                            t,
-                            q: &self.q,
-                            u: &self.u,
-                            inputs: &self.inputs_tmp,
-                            frac: &self.frac,
-                            effects: self.plan.effects,
-                        },
-                        &mut self.f_tmp,
-                    )
-                    .map_err(model_error)?;
-                Ok(self.dot_u_df())
+                self.agent_forces(t, Agent::Input(k))?;
+                Ok(self.dot_u_agent())
             }
             ChannelKind::Dissipation(b) => {
-                self.model
-                    .forces(
-                        &crate::model::Point {
-                            t,
-                            q: &self.q,
-                            u: &self.u,
-                            inputs: &self.inputs,
-                            frac: &self.frac,
-                            effects: self.plan.effects & !(1u64 << b),
-                        },
-                        &mut self.f_tmp,
-                    )
-                    .map_err(model_error)?;
-                Ok(-self.dot_u_df())
+                self.agent_forces(t, Agent::Effect(b))?;
+                Ok(-self.dot_u_agent())
             }
             ChannelKind::Motion(h) => {
                 let i = self.plan.held[h].index;
@@ -240,13 +212,28 @@ impl<'a> Core<'a> {
         }
     }
 
-    /// u · (f − f_tmp).
-    fn dot_u_df(&self) -> f64 {
-        self.u
-            .iter()
-            .zip(self.f.iter().zip(&self.f_tmp))
-            .map(|(u, (a, b))| u * (a - b))
-            .sum()
+    /// The agent's share of the forces into `f_tmp` (needs `f`).
+    fn agent_forces(&mut self, t: f64, agent: Agent) -> Result<(), SystemError> {
+        self.model
+            .agent_forces(
+                &crate::model::Point {
+                    t,
+                    q: &self.q,
+                    u: &self.u,
+                    inputs: &self.inputs,
+                    frac: &self.frac,
+                    effects: self.plan.effects,
+                },
+                agent,
+                &self.f,
+                &mut self.f_tmp,
+            )
+            .map_err(model_error)
+    }
+
+    /// u · f_tmp.
+    fn dot_u_agent(&self) -> f64 {
+        self.u.iter().zip(&self.f_tmp).map(|(u, g)| u * g).sum()
     }
 
     /// u^T M u / 2 over every coordinate (needs `mass`).

@@ -637,4 +637,74 @@ plots = false
             assert_eq!(entered, arm.force_operations(mask), "mask {mask:#b}");
         }
     }
+
+    /// The generated `agent_forces` equals the trait's difference method
+    /// (`agent_forces_by_difference`: f − f without the agent) to rounding, at random
+    /// states and effect masks, for every effect bit and input; and it enters only the
+    /// groups of its effect bit (the counters).
+    #[test]
+    fn agent_forces_equal_the_difference_method() {
+        use crate::model::{agent_forces_by_difference, Agent, Point};
+        let desc = FlexibleArm4::description();
+        let arm = FlexibleArm4::new(&desc.defaults(), crate::model::Basis::default())
+            .expect("arm builds");
+        let n = desc.dim();
+        // xorshift64*: uniform in [-1, 1).
+        let mut s = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = move || {
+            s ^= s >> 12;
+            s ^= s << 25;
+            s ^= s >> 27;
+            (s.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        let agents: Vec<Agent> = (0..desc.effects.len() as u32)
+            .map(Agent::Effect)
+            .chain((0..desc.inputs.len()).map(Agent::Input))
+            .collect();
+        let mut worst = 0.0_f64;
+        for case in 0..200 {
+            let q: Vec<f64> = (0..n).map(|_| 0.05 * uniform()).collect();
+            let u: Vec<f64> = (0..n).map(|_| 2.0 * uniform()).collect();
+            let frac: Vec<f64> = (0..n).map(|_| uniform()).collect();
+            let inputs: Vec<f64> = desc.inputs.iter().map(|_| uniform()).collect();
+            let on = if case % 2 == 0 {
+                desc.all_effects()
+            } else {
+                ((uniform() + 1.0) * 1e6) as u64 & desc.all_effects()
+            };
+            let at = Point {
+                t: 0.2,
+                q: &q,
+                u: &u,
+                inputs: &inputs,
+                frac: &frac,
+                effects: on,
+            };
+            let mut full = vec![0.0; n];
+            arm.forces(&at, &mut full).expect("forces");
+            let scale = full.iter().fold(1e-300_f64, |a, x| a.max(x.abs()));
+            for &agent in &agents {
+                let (mut cheap, mut diff) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+                eval_counters::take();
+                arm.agent_forces(&at, agent, &full, &mut cheap)
+                    .expect("agent forces");
+                for ((_, function, mask), _) in eval_counters::take() {
+                    assert_eq!(function, "agent_forces");
+                    assert_eq!(mask & on, mask, "{agent:?}: group {mask:#x} is off");
+                    if let Agent::Effect(b) = agent {
+                        assert_ne!(mask & (1 << b), 0, "{agent:?}: group {mask:#x}");
+                    }
+                }
+                agent_forces_by_difference(&arm, &at, agent, &full, &mut diff).expect("difference");
+                let e = cheap
+                    .iter()
+                    .zip(&diff)
+                    .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()))
+                    / scale;
+                assert!(e <= 1e-12, "case {case}, {agent:?}, effects {on:#x}: {e:e}");
+                worst = worst.max(e);
+            }
+        }
+        println!("worst difference over the largest force: {worst:.1e}");
+    }
 }

@@ -15,7 +15,7 @@ use std::time::Instant;
 use nalgebra::DMatrix;
 
 use crate::fractional::{DampingDerivative, StepErrorMonitor};
-use crate::integrate::{SecondOrderSystem, SystemError};
+use crate::integrate::{MassView, SecondOrderSystem, SystemError};
 use crate::model::Model;
 use crate::output::Progress;
 
@@ -253,6 +253,31 @@ impl SecondOrderSystem for ReducedSystem<'_> {
 
     fn unit_tail(&self) -> usize {
         self.nc
+    }
+
+    /// The model's blocks (`Model::mass_blocks`) through the unknowns' index map.
+    fn mass_blocks(&self) -> Vec<usize> {
+        let labels = self.core.model.mass_blocks();
+        let free = &self.core.plan.free;
+        if free.iter().any(|&i| i >= labels.len()) {
+            return Vec::new();
+        }
+        free.iter().map(|&i| labels[i]).collect()
+    }
+
+    /// M_ff where the core holds it (the full M, row-major), read through the unknowns'
+    /// index map: no copy.
+    fn mass_view(&mut self, t: f64, q: &[f64]) -> Option<Result<MassView<'_>, SystemError>> {
+        let nf = self.nf;
+        self.core.fill(t, &q[..nf], None);
+        if let Err(e) = self.core.mass() {
+            return Some(Err(e));
+        }
+        Some(Ok(MassView {
+            data: &self.core.m,
+            stride: self.core.n,
+            map: &self.core.plan.free,
+        }))
     }
 
     fn force(&mut self, t: f64, q: &[f64], v: &[f64], f: &mut [f64]) -> Result<(), SystemError> {

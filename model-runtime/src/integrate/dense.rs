@@ -8,6 +8,8 @@
 
 use nalgebra::DMatrix;
 
+use super::system::MassView;
+
 /// `P A = L U`, stored in one column-major buffer.
 pub(crate) struct Lu {
     n: usize,
@@ -101,6 +103,20 @@ pub(crate) struct Cholesky {
     /// (their factor is the identity, which solving leaves out).
     active: usize,
     l: DMatrix<f64>,
+    /// With a block structure, the factor is kept per block, packed; else in `l`.
+    blocks: Option<Blocks>,
+}
+
+/// Diagonal blocks of the active coordinates that `A` never couples, each factored on
+/// its own: the same operations on the same entries as the whole factorization (which
+/// only adds and subtracts exact zeros between blocks), on a matrix of the block's size.
+struct Blocks {
+    /// Per block, its coordinates in increasing order.
+    members: Vec<Vec<usize>>,
+    /// Per block, where its column-major factor starts in `packed`.
+    offsets: Vec<usize>,
+    packed: Vec<f64>,
+    scratch: Vec<f64>,
 }
 
 impl Cholesky {
@@ -117,7 +133,43 @@ impl Cholesky {
             n,
             active: n - tail.min(n),
             l: DMatrix::zeros(n, n),
+            blocks: None,
         }
+    }
+
+    /// [`Self::with_unit_tail`] with the leading coordinates' block labels (`labels[i]`
+    /// for coordinate i; different labels never coupled, see
+    /// [`crate::integrate::SecondOrderSystem::mass_blocks`]). Labels of the wrong length
+    /// mean one block. Can then also factor from a [`MassView`].
+    pub(crate) fn with_blocks(n: usize, tail: usize, labels: &[usize]) -> Self {
+        let mut c = Self::with_unit_tail(n, tail);
+        let active = c.active;
+        let mut members: Vec<Vec<usize>> = Vec::new();
+        let mut seen: Vec<usize> = Vec::new();
+        for i in 0..active {
+            let label = if labels.len() == active { labels[i] } else { 0 };
+            match seen.iter().position(|&x| x == label) {
+                Some(b) => members[b].push(i),
+                None => {
+                    seen.push(label);
+                    members.push(vec![i]);
+                }
+            }
+        }
+        let mut offsets = Vec::with_capacity(members.len());
+        let mut len = 0;
+        for m in &members {
+            offsets.push(len);
+            len += m.len() * m.len();
+        }
+        let largest = members.iter().map(Vec::len).max().unwrap_or(0);
+        c.blocks = Some(Blocks {
+            members,
+            offsets,
+            packed: vec![0.0; len],
+            scratch: vec![0.0; largest],
+        });
+        c
     }
 
     /// Lets `fill` write the matrix, then factors it; on failure returns the column whose
@@ -128,68 +180,45 @@ impl Cholesky {
     ) -> Result<(), usize> {
         fill(&mut self.l);
         let (n, active) = (self.n, self.active);
-        if n == 0 {
-            return Ok(());
+        if let Some(b) = self.blocks.as_mut() {
+            let l = self.l.as_slice();
+            return factor_blocks(b, |i, j| l[i + j * n]);
         }
-        // Column-major: column j is a[j n..(j + 1) n]. Right-looking by columns, over
-        // slices of the active rows, so the inner loops carry no index checks.
-        let a = self.l.as_mut_slice();
-        for j in 0..active {
-            let (left, right) = a.split_at_mut(j * n);
-            let col = &mut right[j..active];
-            for k in 0..j {
-                let ck = &left[k * n + j..k * n + active];
-                let ljk = ck[0];
-                if ljk != 0.0 {
-                    for (x, y) in col.iter_mut().zip(ck) {
-                        *x -= y * ljk;
-                    }
-                }
-            }
-            let d = col[0];
-            if !(d > 0.0 && d.is_finite()) {
-                return Err(j);
-            }
-            let s = d.sqrt();
-            col[0] = s;
-            let inv = 1.0 / s;
-            for x in &mut col[1..] {
-                *x *= inv;
-            }
-            if !col[1..].iter().all(|x| x.is_finite()) {
-                return Err(j);
-            }
+        factor_in_place(self.l.as_mut_slice(), n, active)
+    }
+
+    /// Factors the matrix `view` shows (lower triangle read), reading each entry once.
+    /// Only for a factorization made [`Self::with_blocks`].
+    pub(crate) fn factor_view(&mut self, view: &MassView) -> Result<(), usize> {
+        let (data, stride, map) = (view.data, view.stride, view.map);
+        match self.blocks.as_mut() {
+            Some(b) => factor_blocks(b, |i, j| data[map[i] * stride + map[j]]),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     /// Overwrites `b` with `A⁻¹ b`.
-    pub(crate) fn solve(&self, b: &mut [f64]) {
+    pub(crate) fn solve(&mut self, b: &mut [f64]) {
         let (n, active) = (self.n, self.active);
-        let l = self.l.as_slice();
-        let b = &mut b[..active];
-        for j in 0..active {
-            let col = &l[j * n + j..j * n + active];
-            let (head, tail) = b.split_at_mut(j + 1);
-            head[j] /= col[0];
-            let bj = head[j];
-            for (x, y) in tail.iter_mut().zip(&col[1..]) {
-                *x -= y * bj;
+        let Some(bl) = self.blocks.as_mut() else {
+            solve_in_place(self.l.as_slice(), n, active, b);
+            return;
+        };
+        for (m, &off) in bl.members.iter().zip(&bl.offsets) {
+            let s = m.len();
+            let x = &mut bl.scratch[..s];
+            for (x, &i) in x.iter_mut().zip(m) {
+                *x = b[i];
             }
-        }
-        for j in (0..active).rev() {
-            let col = &l[j * n + j..j * n + active];
-            let (head, tail) = b.split_at_mut(j + 1);
-            let mut s = head[j];
-            for (y, x) in col[1..].iter().zip(tail.iter()) {
-                s -= y * x;
+            solve_in_place(&bl.packed[off..off + s * s], s, s, x);
+            for (x, &i) in x.iter().zip(m) {
+                b[i] = *x;
             }
-            head[j] = s / col[0];
         }
     }
 
     /// Overwrites every column of `m` with `A⁻¹` times it.
-    pub(crate) fn solve_columns(&self, m: &mut DMatrix<f64>) {
+    pub(crate) fn solve_columns(&mut self, m: &mut DMatrix<f64>) {
         let n = self.n;
         if n == 0 {
             return;
@@ -197,6 +226,81 @@ impl Cholesky {
         for col in m.as_mut_slice().chunks_exact_mut(n) {
             self.solve(col);
         }
+    }
+}
+
+/// Gathers each block's lower triangle (`entry(row, column)`) and factors it.
+fn factor_blocks(b: &mut Blocks, entry: impl Fn(usize, usize) -> f64) -> Result<(), usize> {
+    for (m, &off) in b.members.iter().zip(&b.offsets) {
+        let s = m.len();
+        let a = &mut b.packed[off..off + s * s];
+        for (c, &j) in m.iter().enumerate() {
+            for (x, &i) in a[c * s + c..(c + 1) * s].iter_mut().zip(&m[c..]) {
+                *x = entry(i, j);
+            }
+        }
+        factor_in_place(a, s, s).map_err(|k| m[k])?;
+    }
+    Ok(())
+}
+
+/// Cholesky in place of the leading `active` rows and columns of the column-major `n × n`
+/// matrix `a` (lower triangle). Right-looking by columns, over slices of the active rows,
+/// so the inner loops carry no index checks.
+fn factor_in_place(a: &mut [f64], n: usize, active: usize) -> Result<(), usize> {
+    if n == 0 {
+        return Ok(());
+    }
+    for j in 0..active {
+        let (left, right) = a.split_at_mut(j * n);
+        let col = &mut right[j..active];
+        for k in 0..j {
+            let ck = &left[k * n + j..k * n + active];
+            let ljk = ck[0];
+            if ljk != 0.0 {
+                for (x, y) in col.iter_mut().zip(ck) {
+                    *x -= y * ljk;
+                }
+            }
+        }
+        let d = col[0];
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(j);
+        }
+        let s = d.sqrt();
+        col[0] = s;
+        let inv = 1.0 / s;
+        for x in &mut col[1..] {
+            *x *= inv;
+        }
+        if !col[1..].iter().all(|x| x.is_finite()) {
+            return Err(j);
+        }
+    }
+    Ok(())
+}
+
+/// `b[..active]` overwritten with the solution of `L Lᵀ x = b` (`l` as [`factor_in_place`]
+/// left it).
+fn solve_in_place(l: &[f64], n: usize, active: usize, b: &mut [f64]) {
+    let b = &mut b[..active];
+    for j in 0..active {
+        let col = &l[j * n + j..j * n + active];
+        let (head, tail) = b.split_at_mut(j + 1);
+        head[j] /= col[0];
+        let bj = head[j];
+        for (x, y) in tail.iter_mut().zip(&col[1..]) {
+            *x -= y * bj;
+        }
+    }
+    for j in (0..active).rev() {
+        let col = &l[j * n + j..j * n + active];
+        let (head, tail) = b.split_at_mut(j + 1);
+        let mut s = head[j];
+        for (y, x) in col[1..].iter().zip(tail.iter()) {
+            s -= y * x;
+        }
+        head[j] = s / col[0];
     }
 }
 
@@ -266,5 +370,59 @@ mod tests {
         let mut indefinite = a.clone();
         indefinite[(3, 3)] = -10.0;
         assert_eq!(ch.factor_with(|m| m.copy_from(&indefinite)), Err(3));
+    }
+
+    /// Blocks that M never couples, interleaved (0, 2, 3 | 1, 4 | 5) and behind a unit
+    /// tail: factoring them apart, from the matrix or from a view through an index map,
+    /// gives the whole factorization's solution bit for bit.
+    #[test]
+    fn block_factorization_equals_the_whole_bit_for_bit() {
+        let (n, tail) = (8, 2);
+        let labels = [0, 1, 0, 0, 1, 5];
+        let g = test_matrix(n);
+        let mut a = &g * g.transpose() + DMatrix::identity(n, n);
+        for i in 0..n {
+            for j in 0..n {
+                let coupled = i < 6 && j < 6 && labels[i] == labels[j];
+                if i != j && !coupled {
+                    a[(i, j)] = 0.0;
+                }
+            }
+        }
+        for i in 6..n {
+            a[(i, i)] = 1.0;
+        }
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+        let mut whole = Cholesky::with_unit_tail(n, tail);
+        whole.factor_with(|m| m.copy_from(&a)).unwrap();
+        let mut x = b.clone();
+        whole.solve(&mut x);
+        let mut blocks = Cholesky::with_blocks(n, tail, &labels);
+        blocks.factor_with(|m| m.copy_from(&a)).unwrap();
+        let mut y = b.clone();
+        blocks.solve(&mut y);
+        assert_eq!(x, y);
+        // The same matrix row-major, its coordinates stored in reverse order.
+        let map: Vec<usize> = (0..6).map(|i| 5 - i).collect();
+        let mut data = vec![f64::NAN; 36];
+        for i in 0..6 {
+            for j in 0..6 {
+                data[map[i] * 6 + map[j]] = a[(i, j)];
+            }
+        }
+        let view = MassView {
+            data: &data,
+            stride: 6,
+            map: &map,
+        };
+        let mut viewed = Cholesky::with_blocks(n, tail, &labels);
+        viewed.factor_view(&view).unwrap();
+        let mut z = b.clone();
+        viewed.solve(&mut z);
+        assert_eq!(x, z);
+        // A failing pivot is named in the whole matrix's numbering.
+        let mut bad = a.clone();
+        bad[(4, 4)] = -1.0;
+        assert_eq!(blocks.factor_with(|m| m.copy_from(&bad)), Err(4));
     }
 }

@@ -39,7 +39,7 @@ use std::str::FromStr;
 
 pub use guard::StopFlag;
 pub use methods::{MethodInfo, METHODS};
-pub use system::{OdeSystem, SecondOrderAdapter, SecondOrderSystem, SystemError};
+pub use system::{MassView, OdeSystem, SecondOrderAdapter, SecondOrderSystem, SystemError};
 
 use control::{above, NonFinite};
 

@@ -65,6 +65,14 @@ pub trait OdeSystem {
     fn step_accepted(&mut self, _t: f64, _y: &[f64]) {}
 }
 
+/// Entry (i, j) of a matrix the system already holds: `data[map[i] * stride + map[j]]`
+/// (so that factoring reads it where it is instead of from a copy).
+pub struct MassView<'a> {
+    pub data: &'a [f64],
+    pub stride: usize,
+    pub map: &'a [usize],
+}
+
 /// A mechanical system `M(t, q) q̈ = f(t, q, q̇)` with `M` symmetric positive definite.
 pub trait SecondOrderSystem {
     /// Number of coordinates `n` (the first-order state has `2n` entries).
@@ -101,6 +109,19 @@ pub trait SecondOrderSystem {
     /// solves only the leading block, with the same result.
     fn unit_tail(&self) -> usize {
         0
+    }
+
+    /// M's block structure over the leading `dim − unit_tail` coordinates: a label per
+    /// coordinate, different labels never coupled; empty: one block. The adapter factors
+    /// each block on its own (the same numbers, fewer operations).
+    fn mass_blocks(&self) -> Vec<usize> {
+        Vec::new()
+    }
+
+    /// M(t, q) over the leading `dim − unit_tail` coordinates where the system already
+    /// holds it, for the adapter to factor in place of a `mass` copy; `None`: not held.
+    fn mass_view(&mut self, _t: f64, _q: &[f64]) -> Option<Result<MassView<'_>, SystemError>> {
+        None
     }
 }
 
@@ -153,6 +174,12 @@ impl<S: SecondOrderSystem + ?Sized> SecondOrderSystem for &mut S {
     fn unit_tail(&self) -> usize {
         (**self).unit_tail()
     }
+    fn mass_blocks(&self) -> Vec<usize> {
+        (**self).mass_blocks()
+    }
+    fn mass_view(&mut self, t: f64, q: &[f64]) -> Option<Result<MassView<'_>, SystemError>> {
+        (**self).mass_view(t, q)
+    }
 }
 
 /// Presents a [`SecondOrderSystem`] as the first-order system `y = (q, v)`,
@@ -176,11 +203,11 @@ pub struct SecondOrderAdapter<S> {
 impl<S: SecondOrderSystem> SecondOrderAdapter<S> {
     pub fn new(sys: S) -> Self {
         let n = sys.dim();
-        let tail = sys.unit_tail();
+        let chol = Cholesky::with_blocks(n, sys.unit_tail(), &sys.mass_blocks());
         Self {
             sys,
             n,
-            chol: Cholesky::with_unit_tail(n, tail),
+            chol,
             factored_at: None,
             q_factored: vec![0.0; n],
             force: vec![0.0; n],
@@ -213,15 +240,21 @@ impl<S: SecondOrderSystem> SecondOrderAdapter<S> {
         }
         self.factored_at = None;
         let sys = &mut self.sys;
-        let mut fill_err = None;
-        let res = self.chol.factor_with(|m| {
-            if let Err(e) = sys.mass(t, q, m) {
-                fill_err = Some(e);
+        let res = match sys.mass_view(t, q) {
+            Some(view) => self.chol.factor_view(&view?),
+            None => {
+                let mut fill_err = None;
+                let res = self.chol.factor_with(|m| {
+                    if let Err(e) = sys.mass(t, q, m) {
+                        fill_err = Some(e);
+                    }
+                });
+                if let Some(e) = fill_err {
+                    return Err(e);
+                }
+                res
             }
-        });
-        if let Some(e) = fill_err {
-            return Err(e);
-        }
+        };
         if let Err(j) = res {
             // The factorization overwrote the matrix: fill it again to say why (rare path).
             let n = q.len();

@@ -116,6 +116,16 @@ struct Blocks {
     /// Per block, where its column-major factor starts in `packed`.
     offsets: Vec<usize>,
     packed: Vec<f64>,
+    /// Per entry of the blocks' lower triangles, in packed order: its place in `packed`
+    /// and its row and column in the active numbering.
+    lower: Vec<(usize, usize, usize)>,
+    /// Where each entry of `packed` is in the data of the view last factored (the upper
+    /// triangles' from the mirrored entry: never read, but one gather loop with no
+    /// scatter index), and that view's stride and index map (a system's view is the
+    /// same every step).
+    view_src: Vec<usize>,
+    view_key: Option<(usize, Vec<usize>)>,
+    /// A block's right-hand side, for blocks past the fixed sizes.
     scratch: Vec<f64>,
 }
 
@@ -163,10 +173,22 @@ impl Cholesky {
             len += m.len() * m.len();
         }
         let largest = members.iter().map(Vec::len).max().unwrap_or(0);
+        let mut lower = Vec::new();
+        for (m, &off) in members.iter().zip(&offsets) {
+            let s = m.len();
+            for (c, &j) in m.iter().enumerate() {
+                for (r, &i) in m.iter().enumerate().skip(c) {
+                    lower.push((off + c * s + r, i, j));
+                }
+            }
+        }
         c.blocks = Some(Blocks {
             members,
             offsets,
             packed: vec![0.0; len],
+            lower,
+            view_src: Vec::new(),
+            view_key: None,
             scratch: vec![0.0; largest],
         });
         c
@@ -182,18 +204,55 @@ impl Cholesky {
         let (n, active) = (self.n, self.active);
         if let Some(b) = self.blocks.as_mut() {
             let l = self.l.as_slice();
-            return factor_blocks(b, |i, j| l[i + j * n]);
+            for &(dst, i, j) in &b.lower {
+                b.packed[dst] = l[i + j * n];
+            }
+            return factor_blocks(b);
         }
         factor_in_place(self.l.as_mut_slice(), n, active)
     }
 
-    /// Factors the matrix `view` shows (lower triangle read), reading each entry once.
-    /// Only for a factorization made [`Self::with_blocks`].
+    /// Factors the matrix `view` shows over the active coordinates (lower triangle read,
+    /// each entry once; the unit tail is implied).
     pub(crate) fn factor_view(&mut self, view: &MassView) -> Result<(), usize> {
         let (data, stride, map) = (view.data, view.stride, view.map);
+        let (n, active) = (self.n, self.active);
+        if map.len() < active {
+            // A view that does not cover the active block: nothing to factor.
+            return Err(map.len());
+        }
         match self.blocks.as_mut() {
-            Some(b) => factor_blocks(b, |i, j| data[map[i] * stride + map[j]]),
-            None => Ok(()),
+            Some(b) => {
+                let key_matches = b
+                    .view_key
+                    .as_ref()
+                    .is_some_and(|(s, m)| *s == stride && m.as_slice() == map);
+                if !key_matches {
+                    b.view_src.clear();
+                    for m in &b.members {
+                        for &j in m {
+                            for &i in m {
+                                let (r, c) = (i.max(j), i.min(j));
+                                b.view_src.push(map[r] * stride + map[c]);
+                            }
+                        }
+                    }
+                    b.view_key = Some((stride, map.to_vec()));
+                }
+                for (x, &k) in b.packed.iter_mut().zip(&b.view_src) {
+                    *x = data[k];
+                }
+                factor_blocks(b)
+            }
+            None => {
+                let l = self.l.as_mut_slice();
+                for (j, col) in l.chunks_exact_mut(n.max(1)).enumerate().take(active) {
+                    for (i, x) in col.iter_mut().enumerate().take(active).skip(j) {
+                        *x = data[map[i] * stride + map[j]];
+                    }
+                }
+                factor_in_place(l, n, active)
+            }
         }
     }
 
@@ -206,14 +265,7 @@ impl Cholesky {
         };
         for (m, &off) in bl.members.iter().zip(&bl.offsets) {
             let s = m.len();
-            let x = &mut bl.scratch[..s];
-            for (x, &i) in x.iter_mut().zip(m) {
-                *x = b[i];
-            }
-            solve_in_place(&bl.packed[off..off + s * s], s, s, x);
-            for (x, &i) in x.iter().zip(m) {
-                b[i] = *x;
-            }
+            solve_block(&bl.packed[off..off + s * s], m, b, &mut bl.scratch);
         }
     }
 
@@ -229,19 +281,140 @@ impl Cholesky {
     }
 }
 
-/// Gathers each block's lower triangle (`entry(row, column)`) and factors it.
-fn factor_blocks(b: &mut Blocks, entry: impl Fn(usize, usize) -> f64) -> Result<(), usize> {
+/// Factors each block's lower triangle, gathered into `packed`; a failing pivot is named
+/// in the active numbering.
+fn factor_blocks(b: &mut Blocks) -> Result<(), usize> {
     for (m, &off) in b.members.iter().zip(&b.offsets) {
         let s = m.len();
-        let a = &mut b.packed[off..off + s * s];
-        for (c, &j) in m.iter().enumerate() {
-            for (x, &i) in a[c * s + c..(c + 1) * s].iter_mut().zip(&m[c..]) {
-                *x = entry(i, j);
-            }
-        }
-        factor_in_place(a, s, s).map_err(|k| m[k])?;
+        factor_sized(&mut b.packed[off..off + s * s], s).map_err(|k| m[k])?;
     }
     Ok(())
+}
+
+/// The square column-major `s × s` matrix `a` as an array of columns, when `s == S`.
+fn square<const S: usize>(a: &[f64]) -> Option<&[[f64; S]; S]> {
+    let (cols, rest) = a.as_chunks::<S>();
+    if !rest.is_empty() {
+        return None;
+    }
+    cols.try_into().ok()
+}
+
+fn square_mut<const S: usize>(a: &mut [f64]) -> Option<&mut [[f64; S]; S]> {
+    let (cols, rest) = a.as_chunks_mut::<S>();
+    if !rest.is_empty() {
+        return None;
+    }
+    cols.try_into().ok()
+}
+
+/// The block sizes up to 16 have a factorization and a solve of their own, whose loops
+/// the compiler unrolls (the arm's blocks at 1 to 8 modes per field are 1 to 9
+/// coordinates); larger ones take the general loops. Both do the same operations in the
+/// same order.
+/// [`factor_in_place`] of a whole `s × s` block.
+fn factor_sized(a: &mut [f64], s: usize) -> Result<(), usize> {
+    macro_rules! go {
+        ($($k:literal)*) => {
+            match s {
+                $($k => if let Some(sq) = square_mut::<$k>(a) {
+                    return factor_fixed(sq);
+                },)*
+                _ => {}
+            }
+        };
+    }
+    go!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+    factor_in_place(a, s, s)
+}
+
+/// [`factor_in_place`] at a size known at compile time: the same operations.
+fn factor_fixed<const S: usize>(a: &mut [[f64; S]; S]) -> Result<(), usize> {
+    for j in 0..S {
+        factor_column(a, j)?;
+    }
+    Ok(())
+}
+
+/// Column j of [`factor_fixed`]: the updates by the columns before it, the pivot, the
+/// scaling. Indexed (two columns of one array, and bounds the compiler knows), so that
+/// the loops unroll at each size.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)]
+fn factor_column<const S: usize>(a: &mut [[f64; S]; S], j: usize) -> Result<(), usize> {
+    for k in 0..j {
+        let ljk = a[k][j];
+        if ljk != 0.0 {
+            for i in j..S {
+                a[j][i] -= a[k][i] * ljk;
+            }
+        }
+    }
+    let d = a[j][j];
+    if !(d > 0.0 && d.is_finite()) {
+        return Err(j);
+    }
+    let s = d.sqrt();
+    a[j][j] = s;
+    let inv = 1.0 / s;
+    for i in j + 1..S {
+        a[j][i] *= inv;
+    }
+    if !a[j][j + 1..].iter().all(|x| x.is_finite()) {
+        return Err(j);
+    }
+    Ok(())
+}
+
+/// `b[m]` overwritten with the solution of `L Lᵀ x = b[m]`, `l` the block's factor
+/// (`s × s`, `s = m.len()`).
+fn solve_block(l: &[f64], m: &[usize], b: &mut [f64], scratch: &mut [f64]) {
+    let s = m.len();
+    macro_rules! go {
+        ($($k:literal)*) => {
+            match s {
+                $($k => if let Some(sq) = square::<$k>(l) {
+                    let mut x = [0.0; $k];
+                    for (x, &i) in x.iter_mut().zip(m) {
+                        *x = b[i];
+                    }
+                    solve_fixed(sq, &mut x);
+                    for (x, &i) in x.iter().zip(m) {
+                        b[i] = *x;
+                    }
+                    return;
+                },)*
+                _ => {}
+            }
+        };
+    }
+    go!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+    let x = &mut scratch[..s];
+    for (x, &i) in x.iter_mut().zip(m) {
+        *x = b[i];
+    }
+    solve_in_place(l, s, s, x);
+    for (x, &i) in x.iter().zip(m) {
+        b[i] = *x;
+    }
+}
+
+/// [`solve_in_place`] at a size known at compile time: the same operations.
+fn solve_fixed<const S: usize>(l: &[[f64; S]; S], b: &mut [f64; S]) {
+    for j in 0..S {
+        b[j] /= l[j][j];
+        let bj = b[j];
+        for i in j + 1..S {
+            b[i] -= l[j][i] * bj;
+        }
+    }
+    for j in (0..S).rev() {
+        let mut s = b[j];
+        for i in j + 1..S {
+            s -= l[j][i] * b[i];
+        }
+        b[j] = s / l[j][j];
+    }
 }
 
 /// Cholesky in place of the leading `active` rows and columns of the column-major `n × n`
@@ -424,5 +597,97 @@ mod tests {
         let mut bad = a.clone();
         bad[(4, 4)] = -1.0;
         assert_eq!(blocks.factor_with(|m| m.copy_from(&bad)), Err(4));
+    }
+    /// Random SPD matrices with a random block structure (random labels, so blocks
+    /// interleave), random sizes and unit tails: the block factorization, from the matrix
+    /// and from a row-major view through a random index map, solves bit for bit as the
+    /// whole one does, and the solution is nalgebra's own Cholesky solution to 1e-10.
+    #[test]
+    fn block_factorization_on_random_block_matrices() {
+        // xorshift64*: uniform in [0, 1).
+        let mut s = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = move || {
+            s ^= s >> 12;
+            s ^= s << 25;
+            s ^= s >> 27;
+            (s.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..300 {
+            let active = 1 + (uniform() * 12.0) as usize;
+            let tail = (uniform() * 4.0) as usize;
+            let n = active + tail;
+            let nlabels = 1 + (uniform() * 4.0) as usize;
+            let labels: Vec<usize> = (0..active)
+                .map(|_| 10 * (uniform() * nlabels as f64) as usize)
+                .collect();
+            // G Gᵀ + I restricted to the blocks is SPD (a principal-block-diagonal part of
+            // an SPD matrix, up to a permutation); the tail is the identity.
+            let g = DMatrix::from_fn(n, n, |_, _| 2.0 * uniform() - 1.0);
+            let full = &g * g.transpose() + DMatrix::identity(n, n) * 0.1;
+            let a = DMatrix::from_fn(n, n, |i, j| {
+                if i < active && j < active {
+                    if labels[i] == labels[j] {
+                        full[(i, j)]
+                    } else {
+                        0.0
+                    }
+                } else if i == j {
+                    1.0
+                } else {
+                    0.0
+                }
+            });
+            let b: Vec<f64> = (0..n).map(|_| 2.0 * uniform() - 1.0).collect();
+            let mut whole = Cholesky::with_unit_tail(n, tail);
+            whole.factor_with(|m| m.copy_from(&a)).unwrap();
+            let mut x = b.clone();
+            whole.solve(&mut x);
+            let mut blocks = Cholesky::with_blocks(n, tail, &labels);
+            blocks.factor_with(|m| m.copy_from(&a)).unwrap();
+            let mut y = b.clone();
+            blocks.solve(&mut y);
+            assert_eq!(x, y, "case {case}: labels {labels:?}, tail {tail}");
+            // The active block row-major in a larger matrix, at a random increasing map.
+            let stride = active + 3;
+            let mut map: Vec<usize> = (0..stride).collect();
+            while map.len() > active {
+                let k = (uniform() * map.len() as f64) as usize;
+                map.remove(k.min(map.len() - 1));
+            }
+            let mut data = vec![f64::NAN; stride * stride];
+            for i in 0..active {
+                for j in 0..active {
+                    data[map[i] * stride + map[j]] = a[(i, j)];
+                }
+            }
+            let view = MassView {
+                data: &data,
+                stride,
+                map: &map,
+            };
+            for mut viewed in [
+                Cholesky::with_blocks(n, tail, &labels),
+                Cholesky::with_unit_tail(n, tail),
+            ] {
+                viewed.factor_view(&view).unwrap();
+                let mut z = b.clone();
+                viewed.solve(&mut z);
+                assert_eq!(x, z, "case {case}: from the view");
+            }
+            // Independent truth: nalgebra's Cholesky of the whole matrix.
+            let reference = a
+                .clone()
+                .cholesky()
+                .unwrap()
+                .solve(&nalgebra::DVector::from_vec(b.clone()));
+            for i in 0..n {
+                assert!(
+                    (x[i] - reference[i]).abs() <= 1e-10 * (1.0 + reference[i].abs()),
+                    "case {case}: x[{i}] = {} against {}",
+                    x[i],
+                    reference[i]
+                );
+            }
+        }
     }
 }

@@ -70,10 +70,18 @@ impl<'a> Core<'a> {
     /// Full positions (and, with `uf`, velocities) at time t from the unknowns `qf`;
     /// driven coordinates from their motions (also their accelerations).
     pub(crate) fn fill(&mut self, t: f64, qf: &[f64], uf: Option<&[f64]>) {
-        for (k, &i) in self.plan.free.iter().enumerate() {
-            self.q[i] = qf[k];
-            if let Some(uf) = uf {
-                self.u[i] = uf[k];
+        let free = &self.plan.free;
+        match uf {
+            Some(uf) => {
+                for ((&i, &x), &v) in free.iter().zip(qf).zip(uf) {
+                    self.q[i] = x;
+                    self.u[i] = v;
+                }
+            }
+            None => {
+                for (&i, &x) in free.iter().zip(qf) {
+                    self.q[i] = x;
+                }
             }
         }
         for h in &self.plan.held {

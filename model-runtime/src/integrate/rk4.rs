@@ -78,24 +78,31 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Rk4 {
         work: &mut Work,
     ) -> Result<bool, IntegrateError> {
         let h = t_new - t;
-        let n = self.y.len();
         let stats = &mut work.stats;
-        for i in 0..n {
-            self.tmp[i] = self.y[i] + 0.5 * h * self.f[i];
+        // Elementwise over zipped slices (no index checks); the same expressions as
+        // written per index, so the same operations in the same order.
+        for ((x, y), f) in self.tmp.iter_mut().zip(&self.y).zip(&self.f) {
+            *x = y + 0.5 * h * f;
         }
         check(eval(sys, t + 0.5 * h, &self.tmp, &mut self.k2, stats)?)?;
-        for i in 0..n {
-            self.tmp[i] = self.y[i] + 0.5 * h * self.k2[i];
+        for ((x, y), k2) in self.tmp.iter_mut().zip(&self.y).zip(&self.k2) {
+            *x = y + 0.5 * h * k2;
         }
         check(eval(sys, t + 0.5 * h, &self.tmp, &mut self.k3, stats)?)?;
-        for i in 0..n {
-            self.tmp[i] = self.y[i] + h * self.k3[i];
+        for ((x, y), k3) in self.tmp.iter_mut().zip(&self.y).zip(&self.k3) {
+            *x = y + h * k3;
         }
         let t_end_stage = stage_time(t, h, 1.0, t_new, at_break);
         check(eval(sys, t_end_stage, &self.tmp, &mut self.k4, stats)?)?;
-        for i in 0..n {
-            self.tmp[i] =
-                self.y[i] + h / 6.0 * (self.f[i] + 2.0 * (self.k2[i] + self.k3[i]) + self.k4[i]);
+        for ((((x, y), f), (k2, k3)), k4) in self
+            .tmp
+            .iter_mut()
+            .zip(&self.y)
+            .zip(&self.f)
+            .zip(self.k2.iter().zip(&self.k3))
+            .zip(&self.k4)
+        {
+            *x = y + h / 6.0 * (f + 2.0 * (k2 + k3) + k4);
         }
         if let Some(component) = first_non_finite(&self.tmp) {
             return Err(IntegrateError::NonFinite {

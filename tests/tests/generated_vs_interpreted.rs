@@ -111,7 +111,7 @@ fn check_spec<M: Model>(
             }
         }
         let (em, ef) = (rel_err(&mg, &mi), rel_err(&fg, &fi));
-        worst = (worst.0.max(em), worst.1.max(ef));
+        worst = (worst.0.max(em), worst.1.max(ef), worst.2);
         let ea = agents_against_interpreted_difference(
             &m, &lay, &p, &tb, &dv.model, &q, &u, &inputs, &frac, on, &fi,
         );

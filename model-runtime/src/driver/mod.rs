@@ -186,7 +186,9 @@ pub struct Summary {
     pub rejected_steps: u64,
     pub rhs_evals: u64,
     /// Model force evaluations per right-hand side: 1 plus one per input or dissipation
-    /// channel (the energy bookkeeping).
+    /// channel (the energy bookkeeping; for a generated model each of those is an
+    /// `agent_forces` call, the agent's terms only, so pricing it as a whole `forces`
+    /// call, as the studies' operation counts do, is an upper bound).
     pub force_evals_per_rhs: u64,
     pub jacobian_evals: u64,
     pub lu_factorizations: u64,

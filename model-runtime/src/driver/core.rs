@@ -129,7 +129,13 @@ impl<'a> Core<'a> {
         Ok(())
     }
 
-    /// Right-hand side of the unknowns' equations: f_f − M_fh a_h (needs `f`, `mass`).
+    /// Whether [`Core::free_rhs`] reads M: only when a held coordinate can accelerate.
+    pub(crate) fn rhs_reads_mass(&self) -> bool {
+        !self.moving.is_empty()
+    }
+
+    /// Right-hand side of the unknowns' equations: f_f − M_fh a_h (needs `f`, and `mass`
+    /// when [`Core::rhs_reads_mass`]).
     pub(crate) fn free_rhs(&self, out: &mut [f64]) {
         let n = self.n;
         for (k, &i) in self.plan.free.iter().enumerate() {

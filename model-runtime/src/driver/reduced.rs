@@ -284,7 +284,11 @@ impl SecondOrderSystem for ReducedSystem<'_> {
         self.prepare(t, q, v)?;
         let nf = self.nf;
         self.core.forces(t)?;
-        self.core.mass()?;
+        // M is read here only by the held coordinates' inertia (M_fh q̈_h) and the drive
+        // channels; otherwise its cache check is skipped.
+        if self.core.rhs_reads_mass() || self.has_drive_channel {
+            self.core.mass()?;
+        }
         self.core.free_rhs(&mut f[..nf]);
         if self.nc > 0 {
             // A drive does no work while its coordinate is at rest (a held `fixed`

@@ -195,7 +195,6 @@ pub struct SecondOrderAdapter<S> {
     /// `(t, q)` at which `chol` was factored; `None` = no valid factor.
     factored_at: Option<f64>,
     q_factored: Vec<f64>,
-    force: Vec<f64>,
     dfdq: DMatrix<f64>,
     dfdv: DMatrix<f64>,
 }
@@ -210,7 +209,6 @@ impl<S: SecondOrderSystem> SecondOrderAdapter<S> {
             chol,
             factored_at: None,
             q_factored: vec![0.0; n],
-            force: vec![0.0; n],
             dfdq: DMatrix::zeros(n, n),
             dfdv: DMatrix::zeros(n, n),
         }
@@ -283,14 +281,14 @@ impl<S: SecondOrderSystem> OdeSystem for SecondOrderAdapter<S> {
         let n = self.n;
         let (q, v) = y.split_at(n);
         self.ensure_factored(t, q)?;
-        self.sys.force(t, q, v, &mut self.force)?;
         let (dq, dv) = dy.split_at_mut(n);
+        // The forces straight into dv (then solved in place): no copy.
+        self.sys.force(t, q, v, dv)?;
         dq.copy_from_slice(v);
-        dv.copy_from_slice(&self.force);
         // A non-finite force entry is passed on unsolved: solving would smear it over all
         // coupled accelerations, and the integrator's error should name equation `i` (as
         // state component `n + i`).
-        if self.force.iter().all(|f| f.is_finite()) {
+        if dv.iter().all(|f| f.is_finite()) {
             self.chol.solve(dv);
         }
         Ok(())

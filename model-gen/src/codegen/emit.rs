@@ -16,6 +16,9 @@ use crate::syntax::diagnostic::Diagnostic;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
+mod agents;
+mod mass_blocks;
+
 // --------------------------------------------------------------------------- code
 
 /// Entry of a term's table in the flat table array (`tb`, a fixed-size array reference, so
@@ -543,6 +546,7 @@ pub fn emit(
     };
     let mass = e.mass_bodies()?;
     let (forces, force_parts) = e.split_body(&e.force_term_groups()?, &e.forces_part());
+    let (agent_forces, agent_parts) = e.agent_forces_fn()?;
     let (jacobian_groups, potential_groups) = e.jacobian_and_potential_groups()?;
     let (jacobians, jacobian_parts) = e.split_body(&jacobian_groups, &e.jacobians_part());
     let (potential, potential_parts) = match potential_groups {
@@ -562,8 +566,16 @@ pub fn emit(
         e.inherent_impl(spec_path, &mass, [&payloads, &gyrations]),
         e.params_struct(),
         e.group_costs(),
-        e.model_impl(&mass, &forces, &jacobians, potential.as_deref(), &pruned),
+        e.model_impl(
+            &mass,
+            &forces,
+            &jacobians,
+            potential.as_deref(),
+            &pruned,
+            &(agent_forces + &e.mass_blocks_fn()),
+        ),
         force_parts,
+        agent_parts,
         jacobian_parts,
         potential_parts,
     ]
@@ -1404,7 +1416,8 @@ impl {name} {{
         )
     }
 
-    /// `impl Model`: the functions in the order the runtime's trait lists them.
+    /// `impl Model`: the functions in the order the runtime's trait lists them;
+    /// `step_loop`: those only the step loop reads (the agents' forces, M's blocks).
     fn model_impl(
         &self,
         mass: &MassBodies,
@@ -1412,6 +1425,7 @@ impl {name} {{
         jacobians: &str,
         potential: Option<&str>,
         pruned: &str,
+        step_loop: &str,
     ) -> String {
         format!(
             r#"
@@ -1424,6 +1438,7 @@ impl {rt}::model::Model for {name} {{
 {accessors}
 {mass}
 {forces}{products}
+{step_loop}
 }}
 "#,
             rt = self.rt,

@@ -5,7 +5,7 @@
 
 use crate::integrate::mass_diagnosis;
 use crate::integrate::SystemError;
-use crate::model::Model;
+use crate::model::{Agent, Model};
 use crate::scene::Motion;
 
 use super::plan::{ChannelKind, Plan};
@@ -25,7 +25,6 @@ pub(crate) struct Core<'a> {
     pub products: model_core::products::FracProducts,
     pub f: Vec<f64>,
     f_tmp: Vec<f64>,
-    inputs_tmp: Vec<f64>,
     /// Row-major full mass matrix at `m_q`.
     pub m: Vec<f64>,
     m_q: Vec<f64>,
@@ -57,7 +56,6 @@ impl<'a> Core<'a> {
             products: model_core::products::FracProducts::of(model),
             f: vec![0.0; n],
             f_tmp: vec![0.0; n],
-            inputs_tmp: vec![0.0; plan.inputs.len()],
             m: vec![0.0; n * n],
             m_q: vec![0.0; n],
             m_valid: false,
@@ -75,10 +73,18 @@ impl<'a> Core<'a> {
     /// Full positions (and, with `uf`, velocities) at time t from the unknowns `qf`;
     /// driven coordinates from their motions (also their accelerations).
     pub(crate) fn fill(&mut self, t: f64, qf: &[f64], uf: Option<&[f64]>) {
-        for (k, &i) in self.plan.free.iter().enumerate() {
-            self.q[i] = qf[k];
-            if let Some(uf) = uf {
-                self.u[i] = uf[k];
+        let free = &self.plan.free;
+        match uf {
+            Some(uf) => {
+                for ((&i, &x), &v) in free.iter().zip(qf).zip(uf) {
+                    self.q[i] = x;
+                    self.u[i] = v;
+                }
+            }
+            None => {
+                for (&i, &x) in free.iter().zip(qf) {
+                    self.q[i] = x;
+                }
             }
         }
         for h in &self.plan.held {
@@ -126,7 +132,13 @@ impl<'a> Core<'a> {
         Ok(())
     }
 
-    /// Right-hand side of the unknowns' equations: f_f − M_fh a_h (needs `f`, `mass`).
+    /// Whether [`Core::free_rhs`] reads M: only when a held coordinate can accelerate.
+    pub(crate) fn rhs_reads_mass(&self) -> bool {
+        !self.moving.is_empty()
+    }
+
+    /// Right-hand side of the unknowns' equations: f_f − M_fh a_h (needs `f`, and `mass`
+    /// when [`Core::rhs_reads_mass`]).
     pub(crate) fn free_rhs(&self, out: &mut [f64]) {
         let n = self.n;
         for (k, &i) in self.plan.free.iter().enumerate() {
@@ -199,38 +211,12 @@ impl<'a> Core<'a> {
                 if self.inputs[k] == 0.0 {
                     return Ok(0.0);
                 }
-                self.inputs_tmp.copy_from_slice(&self.inputs);
-                self.inputs_tmp[k] = 0.0;
-                self.model
-                    .forces(
-                        &crate::model::Point {
-                            t,
-                            q: &self.q,
-                            u: &self.u,
-                            inputs: &self.inputs_tmp,
-                            frac: &self.frac,
-                            effects: self.plan.effects,
-                        },
-                        &mut self.f_tmp,
-                    )
-                    .map_err(model_error)?;
-                Ok(self.dot_u_df())
+                self.agent_forces(t, Agent::Input(k))?;
+                Ok(self.dot_u_agent())
             }
             ChannelKind::Dissipation(b) => {
-                self.model
-                    .forces(
-                        &crate::model::Point {
-                            t,
-                            q: &self.q,
-                            u: &self.u,
-                            inputs: &self.inputs,
-                            frac: &self.frac,
-                            effects: self.plan.effects & !(1u64 << b),
-                        },
-                        &mut self.f_tmp,
-                    )
-                    .map_err(model_error)?;
-                Ok(-self.dot_u_df())
+                self.agent_forces(t, Agent::Effect(b))?;
+                Ok(-self.dot_u_agent())
             }
             ChannelKind::Motion(h) => {
                 let i = self.plan.held[h].index;
@@ -243,13 +229,28 @@ impl<'a> Core<'a> {
         }
     }
 
-    /// u · (f − f_tmp).
-    fn dot_u_df(&self) -> f64 {
-        self.u
-            .iter()
-            .zip(self.f.iter().zip(&self.f_tmp))
-            .map(|(u, (a, b))| u * (a - b))
-            .sum()
+    /// The agent's share of the forces into `f_tmp` (needs `f`).
+    fn agent_forces(&mut self, t: f64, agent: Agent) -> Result<(), SystemError> {
+        self.model
+            .agent_forces(
+                &crate::model::Point {
+                    t,
+                    q: &self.q,
+                    u: &self.u,
+                    inputs: &self.inputs,
+                    frac: &self.frac,
+                    effects: self.plan.effects,
+                },
+                agent,
+                &self.f,
+                &mut self.f_tmp,
+            )
+            .map_err(model_error)
+    }
+
+    /// u · f_tmp.
+    fn dot_u_agent(&self) -> f64 {
+        self.u.iter().zip(&self.f_tmp).map(|(u, g)| u * g).sum()
     }
 
     /// u^T M u / 2 over every coordinate (needs `mass`).

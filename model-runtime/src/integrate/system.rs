@@ -65,6 +65,14 @@ pub trait OdeSystem {
     fn step_accepted(&mut self, _t: f64, _y: &[f64]) {}
 }
 
+/// Entry (i, j) of a matrix the system already holds: `data[map[i] * stride + map[j]]`
+/// (so that factoring reads it where it is instead of from a copy).
+pub struct MassView<'a> {
+    pub data: &'a [f64],
+    pub stride: usize,
+    pub map: &'a [usize],
+}
+
 /// A mechanical system `M(t, q) q̈ = f(t, q, q̇)` with `M` symmetric positive definite.
 pub trait SecondOrderSystem {
     /// Number of coordinates `n` (the first-order state has `2n` entries).
@@ -101,6 +109,19 @@ pub trait SecondOrderSystem {
     /// solves only the leading block, with the same result.
     fn unit_tail(&self) -> usize {
         0
+    }
+
+    /// M's block structure over the leading `dim − unit_tail` coordinates: a label per
+    /// coordinate, different labels never coupled; empty: one block. The adapter factors
+    /// each block on its own (the same numbers, fewer operations).
+    fn mass_blocks(&self) -> Vec<usize> {
+        Vec::new()
+    }
+
+    /// M(t, q) over the leading `dim − unit_tail` coordinates where the system already
+    /// holds it, for the adapter to factor in place of a `mass` copy; `None`: not held.
+    fn mass_view(&mut self, _t: f64, _q: &[f64]) -> Option<Result<MassView<'_>, SystemError>> {
+        None
     }
 }
 
@@ -153,6 +174,12 @@ impl<S: SecondOrderSystem + ?Sized> SecondOrderSystem for &mut S {
     fn unit_tail(&self) -> usize {
         (**self).unit_tail()
     }
+    fn mass_blocks(&self) -> Vec<usize> {
+        (**self).mass_blocks()
+    }
+    fn mass_view(&mut self, t: f64, q: &[f64]) -> Option<Result<MassView<'_>, SystemError>> {
+        (**self).mass_view(t, q)
+    }
 }
 
 /// Presents a [`SecondOrderSystem`] as the first-order system `y = (q, v)`,
@@ -168,7 +195,6 @@ pub struct SecondOrderAdapter<S> {
     /// `(t, q)` at which `chol` was factored; `None` = no valid factor.
     factored_at: Option<f64>,
     q_factored: Vec<f64>,
-    force: Vec<f64>,
     dfdq: DMatrix<f64>,
     dfdv: DMatrix<f64>,
 }
@@ -176,14 +202,13 @@ pub struct SecondOrderAdapter<S> {
 impl<S: SecondOrderSystem> SecondOrderAdapter<S> {
     pub fn new(sys: S) -> Self {
         let n = sys.dim();
-        let tail = sys.unit_tail();
+        let chol = Cholesky::with_blocks(n, sys.unit_tail(), &sys.mass_blocks());
         Self {
             sys,
             n,
-            chol: Cholesky::with_unit_tail(n, tail),
+            chol,
             factored_at: None,
             q_factored: vec![0.0; n],
-            force: vec![0.0; n],
             dfdq: DMatrix::zeros(n, n),
             dfdv: DMatrix::zeros(n, n),
         }
@@ -213,15 +238,21 @@ impl<S: SecondOrderSystem> SecondOrderAdapter<S> {
         }
         self.factored_at = None;
         let sys = &mut self.sys;
-        let mut fill_err = None;
-        let res = self.chol.factor_with(|m| {
-            if let Err(e) = sys.mass(t, q, m) {
-                fill_err = Some(e);
+        let res = match sys.mass_view(t, q) {
+            Some(view) => self.chol.factor_view(&view?),
+            None => {
+                let mut fill_err = None;
+                let res = self.chol.factor_with(|m| {
+                    if let Err(e) = sys.mass(t, q, m) {
+                        fill_err = Some(e);
+                    }
+                });
+                if let Some(e) = fill_err {
+                    return Err(e);
+                }
+                res
             }
-        });
-        if let Some(e) = fill_err {
-            return Err(e);
-        }
+        };
         if let Err(j) = res {
             // The factorization overwrote the matrix: fill it again to say why (rare path).
             let n = q.len();
@@ -250,14 +281,14 @@ impl<S: SecondOrderSystem> OdeSystem for SecondOrderAdapter<S> {
         let n = self.n;
         let (q, v) = y.split_at(n);
         self.ensure_factored(t, q)?;
-        self.sys.force(t, q, v, &mut self.force)?;
         let (dq, dv) = dy.split_at_mut(n);
+        // The forces straight into dv (then solved in place): no copy.
+        self.sys.force(t, q, v, dv)?;
         dq.copy_from_slice(v);
-        dv.copy_from_slice(&self.force);
         // A non-finite force entry is passed on unsolved: solving would smear it over all
         // coupled accelerations, and the integrator's error should name equation `i` (as
         // state component `n + i`).
-        if self.force.iter().all(|f| f.is_finite()) {
+        if dv.iter().all(|f| f.is_finite()) {
             self.chol.solve(dv);
         }
         Ok(())

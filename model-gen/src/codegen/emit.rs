@@ -793,6 +793,12 @@ impl Emitter<'_> {
     /// parallel. The parts run in the original order on the same accumulators, so the
     /// results are the same bits.
     fn split_body(&self, groups: &[Group], part: &Part) -> (String, String) {
+        self.split_body_as(groups, part, self.name)
+    }
+
+    /// `split_body` with the parts' modules named after `prefix` (an agent's share of the
+    /// forces has parts of its own beside those of `forces`).
+    fn split_body_as(&self, groups: &[Group], part: &Part, prefix: &str) -> (String, String) {
         let whole: usize = groups.iter().map(Group::len).sum();
         if whole <= SPLIT_BYTES {
             let body = groups
@@ -828,7 +834,7 @@ impl Emitter<'_> {
         let mut body = String::new();
         let mut items = String::new();
         for (i, code) in parts.iter().enumerate() {
-            let module = format!("__{}_{}_{i}", self.name, part.function);
+            let module = format!("__{prefix}_{}_{i}", part.function);
             let _ = writeln!(
                 items,
                 "#[doc(hidden)]\n#[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, unused_imports, non_snake_case, unused_parens)]\nmod {module} {{\nuse super::{};\n#[inline(never)]\npub(super) fn run({}){} {{\n{}{code}{}}}\n}}",

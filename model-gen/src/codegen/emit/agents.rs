@@ -20,7 +20,7 @@ impl Emitter<'_> {
             }
             groups.push(Group {
                 comment: self.group_label(mask),
-                mask,
+                open: self.group_open(mask),
                 counter: self.counter("agent_forces", mask),
                 terms: ks.iter().map(|k| self.term(*k)).collect::<Result<_, _>>()?,
             });
@@ -31,12 +31,8 @@ impl Emitter<'_> {
     /// One match arm's body from an agent's groups, and the split parts it calls (named
     /// after the agent, so that the parts of different agents do not collide).
     fn agent_body(&self, groups: &[Group], tag: &str) -> (String, String) {
-        let name = format!("{}_agent_{tag}", self.name);
-        let named = Emitter {
-            name: &name,
-            ..*self
-        };
-        named.split_body(groups, &self.forces_part())
+        let prefix = format!("{}_agent_{tag}", self.name);
+        self.split_body_as(groups, &self.forces_part(), &prefix)
     }
 
     /// The `agent_forces` override of the `Model` impl, and the items its split bodies

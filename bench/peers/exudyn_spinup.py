@@ -185,3 +185,17 @@ def run(element, n, steps, omega, rho_inf=0.9, duration=DURATION):
     t = t[keep][first]
     v_tip = v_tip[keep][first]
     return (t2 - t1, c2 - c1), t1 - t0, dofs, t, v_tip
+
+
+if __name__ == "__main__":
+    # `python exudyn_spinup.py ELEMENT N STEPS OMEGA DURATION`: one solve in a fresh
+    # process, its (wall, CPU) seconds as JSON on the last line. peers.py times its
+    # matched pairs this way: in the process that ran the ladder and built SymPy's models,
+    # the ANCF solves took 1.1-1.6x their fresh-process CPU time (0.215 s against 0.133 s
+    # for 4 elements at h = 10 ms, 4 rad/s), which a fresh `flexarm run` never pays.
+    import json
+    import sys
+
+    element, n, steps, omega, duration = sys.argv[1:6]
+    (wall, cpu), *_ = run(element, int(n), int(steps), float(omega), duration=float(duration))
+    print(json.dumps([wall, cpu]))

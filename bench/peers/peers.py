@@ -11,6 +11,7 @@ import os
 import platform
 import statistics
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -19,6 +20,8 @@ import numpy as np
 import exudyn_spinup as ex
 import project
 import sympy_arm
+
+HERE = Path(__file__).resolve().parent
 
 # Exudyn's whole ladder (issue 25, item 6): both element families, 2 to 16 elements, fixed
 # steps from 2.5 to 20 ms; a setting that fails (Newton does not converge, the step is past
@@ -47,7 +50,7 @@ PROJECT_SOLVERS = [
 ]
 SYMPY_MODES = [2, 4, 6]
 LEVELS = [1e-2, 1e-3, 1e-4]
-REPEATS = 3
+REPEATS = 5
 
 
 def errors(t, v, t_ref, v_ref):
@@ -188,6 +191,15 @@ def cheapest(runs, level, key="err_max"):
     return min(ok, key=lambda r: statistics.median(r["cpu_s"])) if ok else None
 
 
+def exudyn_fresh(e, omega, duration):
+    """One Exudyn solve in a fresh Python process (exudyn_spinup.py's command line), as
+    the project's run is a fresh process: (wall, CPU) seconds of `SolveDynamic`."""
+    cmd = [sys.executable, str(HERE / "exudyn_spinup.py"), e["element"], str(e["elements"]), str(e["steps"]), str(omega), str(duration)]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    wall, cpu = json.loads(out.strip().splitlines()[-1])
+    return wall, cpu
+
+
 def retime_pair(e, p, omega, duration, work):
     """Time the two picks of one level in alternating runs, Exudyn then the project, REPEATS
     pairs (bench/cold-pairs' way: a change of load falls on both). The ladder's single
@@ -195,7 +207,7 @@ def retime_pair(e, p, omega, duration, work):
     timed = {}
     for k in range(REPEATS):
         if e is not None:
-            (w, c), *_ = ex.run(e["element"], e["elements"], e["steps"], omega, duration=duration)
+            w, c = exudyn_fresh(e, omega, duration)
             timed.setdefault("e", []).append((w, c))
         if p is not None:
             _, (w, c), _, _ = project.run_scene(p["scene"], p["modes"], p["solver_toml"], work, duration, p["model"])
@@ -308,7 +320,12 @@ def med(xs):
 
 
 def ratio(a, b):
-    return f"{med(a) / med(b):.2g}×" if a is not None and b is not None else "—"
+    """Median (min–max) of the per-pair ratios: on a shared host the CPU a second buys
+    drifts by tens of percent over minutes, and each pair's two runs share that drift."""
+    if a is None or b is None:
+        return "—"
+    m, lo, hi = median_spread([x / y for x, y in zip(a, b)])
+    return f"{m:.2g}× ({lo:.2g}–{hi:.2g})"
 
 
 def label_p(r):
@@ -366,7 +383,7 @@ def markdown(res, omegas):
         L.append("")
         L.append("Matched accuracy (cheapest setting of each that meets the level against the truth; alternating pairs):")
         L.append("")
-        L.append("| max error ≤ | Exudyn: setting (error), CPU (s) | project: setting (error), CPU (s) | Exudyn / project, CPU |")
+        L.append("| max error ≤ | Exudyn: setting (error), CPU (s) | project: setting (error), CPU (s) | Exudyn / project, CPU, per pair |")
         L.append("|---|---|---|--:|")
         for mt in s["matched"]:
             e, p, pair = mt["exudyn"], mt["project"], mt.get("pair", {})

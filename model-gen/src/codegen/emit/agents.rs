@@ -71,12 +71,12 @@ impl Emitter<'_> {
         let {rt}::model::Point {{ t, q, u, inputs, frac, effects: on }} = *at;
         {rt}::model::check_len("q", q.len(), {dim})?;
         {rt}::model::check_len("u", u.len(), {dim})?;
-        {rt}::model::check_len("frac", frac.len(), {dim})?;
+        {rt}::model::check_len("frac", frac.len(), {nfrac})?;
         {rt}::model::check_len("inputs", inputs.len(), {ninputs})?;
         {rt}::model::check_len("f", f.len(), {dim})?;
         let q: &[f64; {dim}] = {rt}::model::fixed("q", q)?;
         let u: &[f64; {dim}] = {rt}::model::fixed("u", u)?;
-        let frac: &[f64; {dim}] = {rt}::model::fixed("frac", frac)?;
+        let frac: &[f64; {nfrac}] = {rt}::model::fixed("frac", frac)?;
         let f: &mut [f64; {dim}] = {rt}::model::fixed_mut("f", f)?;
         {fixed}
         for x in f.iter_mut() {{
@@ -89,6 +89,7 @@ impl Emitter<'_> {
     }}
 "#,
             dim = lay.dim,
+            nfrac = lay.frac_len(),
             ninputs = lay.inputs.len(),
             fixed = self.fixed_arrays("&self.c", "&self.flat"),
         );

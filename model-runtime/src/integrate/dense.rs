@@ -8,8 +8,6 @@
 
 use nalgebra::DMatrix;
 
-use super::system::MassView;
-
 /// `P A = L U`, stored in one column-major buffer.
 pub(crate) struct Lu {
     n: usize,
@@ -94,6 +92,15 @@ impl Lu {
             }
         }
     }
+}
+
+/// Entry (i, j) of a matrix a system already holds (`SecondOrderSystem::mass_view`):
+/// `data[map[i] * stride + map[j]]`, so that factoring reads it where it is instead of
+/// from a copy.
+pub struct MassView<'a> {
+    pub data: &'a [f64],
+    pub stride: usize,
+    pub map: &'a [usize],
 }
 
 /// `A = L Lᵀ` for symmetric positive definite `A`; reads only the lower triangle.

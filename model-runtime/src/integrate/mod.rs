@@ -37,9 +37,10 @@ mod tests;
 use std::fmt;
 use std::str::FromStr;
 
+pub use dense::MassView;
 pub use guard::StopFlag;
 pub use methods::{MethodInfo, METHODS};
-pub use system::{MassView, OdeSystem, SecondOrderAdapter, SecondOrderSystem, SystemError};
+pub use system::{OdeSystem, SecondOrderAdapter, SecondOrderSystem, SystemError};
 
 use control::{above, NonFinite};
 

@@ -3,7 +3,7 @@
 
 use nalgebra::DMatrix;
 
-use super::dense::Cholesky;
+use super::dense::{Cholesky, MassView};
 
 /// A failure reported by the model itself (bad parameter, inadmissible state, ...).
 ///
@@ -63,14 +63,6 @@ pub trait OdeSystem {
     /// memory (fractional damping) can extend their history only with accepted values,
     /// never with trial stages.
     fn step_accepted(&mut self, _t: f64, _y: &[f64]) {}
-}
-
-/// Entry (i, j) of a matrix the system already holds: `data[map[i] * stride + map[j]]`
-/// (so that factoring reads it where it is instead of from a copy).
-pub struct MassView<'a> {
-    pub data: &'a [f64],
-    pub stride: usize,
-    pub map: &'a [usize],
 }
 
 /// A mechanical system `M(t, q) q̈ = f(t, q, q̇)` with `M` symmetric positive definite.

@@ -44,6 +44,10 @@ const EXAMPLES: &[(&str, &str)] = &[
         include_str!("../../scenes/torsion_modes.toml"),
     ),
     (
+        "torsion_damped",
+        include_str!("../../scenes/torsion_damped.toml"),
+    ),
+    (
         "two_link_slew",
         include_str!("../../scenes/two_link_slew.toml"),
     ),

@@ -1368,11 +1368,25 @@ impl {name} {{
     }
 
     fn forces_fn(&self, body: &str) -> String {
-        let (rt, lay) = (self.rt, self.lay);
+        let rt = self.rt;
         format!(
             r#"
     fn forces(&self, at: &{rt}::model::Point, f: &mut [f64]) -> Result<(), {rt}::model::ModelError> {{
-        let {rt}::model::Point {{ t, q, u, inputs, frac, effects: on }} = *at;
+{prelude}
+        {body}
+        Ok(())
+    }}
+"#,
+            prelude = self.forces_prelude(),
+        )
+    }
+
+    /// The opening `forces` and `agent_forces` share: the point unpacked, every slice's
+    /// length checked and fixed, the tables bound, `f` zeroed.
+    pub(super) fn forces_prelude(&self) -> String {
+        let (rt, lay) = (self.rt, self.lay);
+        format!(
+            r#"        let {rt}::model::Point {{ t, q, u, inputs, frac, effects: on }} = *at;
         {rt}::model::check_len("q", q.len(), {dim})?;
         {rt}::model::check_len("u", u.len(), {dim})?;
         {rt}::model::check_len("frac", frac.len(), {nfrac})?;
@@ -1385,11 +1399,7 @@ impl {name} {{
         {fixed}
         for x in f.iter_mut() {{
             *x = 0.0;
-        }}
-        {body}
-        Ok(())
-    }}
-"#,
+        }}"#,
             dim = lay.dim,
             nfrac = lay.frac_len(),
             ninputs = lay.inputs.len(),

@@ -68,30 +68,14 @@ impl Emitter<'_> {
         let code = format!(
             r#"
     fn agent_forces(&self, at: &{rt}::model::Point, agent: {rt}::model::Agent, full: &[f64], f: &mut [f64]) -> Result<(), {rt}::model::ModelError> {{
-        let {rt}::model::Point {{ t, q, u, inputs, frac, effects: on }} = *at;
-        {rt}::model::check_len("q", q.len(), {dim})?;
-        {rt}::model::check_len("u", u.len(), {dim})?;
-        {rt}::model::check_len("frac", frac.len(), {nfrac})?;
-        {rt}::model::check_len("inputs", inputs.len(), {ninputs})?;
-        {rt}::model::check_len("f", f.len(), {dim})?;
-        let q: &[f64; {dim}] = {rt}::model::fixed("q", q)?;
-        let u: &[f64; {dim}] = {rt}::model::fixed("u", u)?;
-        let frac: &[f64; {nfrac}] = {rt}::model::fixed("frac", frac)?;
-        let f: &mut [f64; {dim}] = {rt}::model::fixed_mut("f", f)?;
-        {fixed}
-        for x in f.iter_mut() {{
-            *x = 0.0;
-        }}
+{prelude}
         match agent {{
 {arms}            _ => {{}}
         }}
         Ok(())
     }}
 "#,
-            dim = lay.dim,
-            nfrac = lay.frac_len(),
-            ninputs = lay.inputs.len(),
-            fixed = self.fixed_arrays("&self.c", "&self.flat"),
+            prelude = self.forces_prelude(),
         );
         Ok((code, items))
     }

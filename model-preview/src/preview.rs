@@ -73,9 +73,14 @@ impl PreviewSpec {
         let spec = model_gen::syntax::parser::parse(source).map_err(|d| render(&d))?;
         let (dv, mm, decl) = declare(&spec, source).map_err(|d| render(&d))?;
         let (parts, unprojected) = model_gen::codegen::pruned::pruned_parts(&dv);
+        // Not laid out, or laid out with D^alpha of a product, of which the monitor keeps
+        // no history (the compiled model leaves those out too).
         let unlaid = parts
             .iter()
-            .filter(|p| layout_part(&dv.model, &p.modal, &any_variant(&p.modal, &dv)).is_err())
+            .filter(|p| {
+                layout_part(&dv.model, &p.modal, &any_variant(&p.modal, &dv))
+                    .map_or(true, |l| !l.products.is_empty())
+            })
             .count();
         let pruned = parts
             .into_iter()

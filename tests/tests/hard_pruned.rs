@@ -31,7 +31,8 @@ fn compiled_pruned_ratios_equal_the_interpreters() {
     let preview = preview();
     // Of the 35, seven cannot be evaluated at a state: two hold the jerk of the
     // quasi-static stretch u (ddot(u) of u ~ dot(theta)^2), one the eliminated u itself,
-    // four D^alpha of a product of tip values (the runtime has D^alpha of each coordinate).
+    // four D^alpha of a product of tip values (laid out since products can be damped, but
+    // a model keeps a product's history only for its kept terms, and the arm has none).
     assert_eq!(preview.pruned_unevaluated, 7);
     let scene = preview
         .parse_scene(

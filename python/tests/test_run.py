@@ -98,7 +98,7 @@ def test_warnings_are_python_warnings(tmp_path, cli, scene_file):
 
 def test_the_gil_is_released_while_running():
     """A Python thread keeps counting while a run integrates."""
-    scene = flexarm.Scene.from_toml(DEFAULT.replace("duration = 1.5", "duration = 20.0"), "long.toml")
+    scene = flexarm.Scene.from_toml(DEFAULT.replace("duration = 1.5", "duration = 300.0"), "long.toml")
     ticks = []
     stop = threading.Event()
 

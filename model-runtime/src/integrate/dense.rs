@@ -488,6 +488,26 @@ fn solve_in_place(l: &[f64], n: usize, active: usize, b: &mut [f64]) {
 mod tests {
     use super::*;
 
+    /// `chol` factored from `a` (copied in), and `b` solved with it.
+    fn factor_and_solve(chol: &mut Cholesky, a: &DMatrix<f64>, b: &[f64]) -> Vec<f64> {
+        chol.factor_with(|m| m.copy_from(a)).unwrap();
+        let mut x = b.to_vec();
+        chol.solve(&mut x);
+        x
+    }
+
+    /// The leading `map.len()` rows and columns of `a`, row-major at `stride`, coordinate
+    /// i stored at `map[i]`; NaN elsewhere, so that a read outside the map shows.
+    fn row_major_at(a: &DMatrix<f64>, map: &[usize], stride: usize) -> Vec<f64> {
+        let mut data = vec![f64::NAN; stride * stride];
+        for (i, &mi) in map.iter().enumerate() {
+            for (j, &mj) in map.iter().enumerate() {
+                data[mi * stride + mj] = a[(i, j)];
+            }
+        }
+        data
+    }
+
     fn test_matrix(n: usize) -> DMatrix<f64> {
         DMatrix::from_fn(n, n, |i, j| {
             let x = (i * 7 + j * 3) as f64;
@@ -573,23 +593,13 @@ mod tests {
             a[(i, i)] = 1.0;
         }
         let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
-        let mut whole = Cholesky::with_unit_tail(n, tail);
-        whole.factor_with(|m| m.copy_from(&a)).unwrap();
-        let mut x = b.clone();
-        whole.solve(&mut x);
+        let x = factor_and_solve(&mut Cholesky::with_unit_tail(n, tail), &a, &b);
         let mut blocks = Cholesky::with_blocks(n, tail, &labels);
-        blocks.factor_with(|m| m.copy_from(&a)).unwrap();
-        let mut y = b.clone();
-        blocks.solve(&mut y);
+        let y = factor_and_solve(&mut blocks, &a, &b);
         assert_eq!(x, y);
         // The same matrix row-major, its coordinates stored in reverse order.
         let map: Vec<usize> = (0..6).map(|i| 5 - i).collect();
-        let mut data = vec![f64::NAN; 36];
-        for i in 0..6 {
-            for j in 0..6 {
-                data[map[i] * 6 + map[j]] = a[(i, j)];
-            }
-        }
+        let data = row_major_at(&a, &map, 6);
         let view = MassView {
             data: &data,
             stride: 6,
@@ -645,14 +655,8 @@ mod tests {
                 }
             });
             let b: Vec<f64> = (0..n).map(|_| 2.0 * uniform() - 1.0).collect();
-            let mut whole = Cholesky::with_unit_tail(n, tail);
-            whole.factor_with(|m| m.copy_from(&a)).unwrap();
-            let mut x = b.clone();
-            whole.solve(&mut x);
-            let mut blocks = Cholesky::with_blocks(n, tail, &labels);
-            blocks.factor_with(|m| m.copy_from(&a)).unwrap();
-            let mut y = b.clone();
-            blocks.solve(&mut y);
+            let x = factor_and_solve(&mut Cholesky::with_unit_tail(n, tail), &a, &b);
+            let y = factor_and_solve(&mut Cholesky::with_blocks(n, tail, &labels), &a, &b);
             assert_eq!(x, y, "case {case}: labels {labels:?}, tail {tail}");
             // The active block row-major in a larger matrix, at a random increasing map.
             let stride = active + 3;
@@ -661,12 +665,7 @@ mod tests {
                 let k = (uniform() * map.len() as f64) as usize;
                 map.remove(k.min(map.len() - 1));
             }
-            let mut data = vec![f64::NAN; stride * stride];
-            for i in 0..active {
-                for j in 0..active {
-                    data[map[i] * stride + map[j]] = a[(i, j)];
-                }
-            }
+            let data = row_major_at(&a, &map, stride);
             let view = MassView {
                 data: &data,
                 stride,
